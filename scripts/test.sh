@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Builds (incrementally) and runs the default test suite: everything but the tests labelled
+# "slow" (run those with: ctest --test-dir build -L slow).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BUILD_DIR=${BUILD_DIR:-build}
+JOBS=${JOBS:-2}
+if [ ! -f "$BUILD_DIR/build.ninja" ]; then
+  cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+fi
+cmake --build "$BUILD_DIR" -j "$JOBS"
+ctest --test-dir "$BUILD_DIR" -LE slow -j "$JOBS" --output-on-failure --timeout 600
