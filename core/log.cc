@@ -1,0 +1,93 @@
+#include "core/log.h"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdio>
+#include <mutex>
+
+namespace facecap {
+namespace {
+std::atomic<int> g_level{static_cast<int>(LogLevel::kInfo)};
+std::mutex g_output_mutex;
+}  // namespace
+
+void SetLogLevel(LogLevel level) { g_level = static_cast<int>(level); }
+LogLevel GetLogLevel() { return static_cast<LogLevel>(g_level.load()); }
+
+void LogInfo(const std::string& message) {
+  if (GetLogLevel() < LogLevel::kInfo) return;
+  std::lock_guard<std::mutex> lock(g_output_mutex);
+  std::fprintf(stderr, "%s\n", message.c_str());
+}
+
+void LogVerbose(const std::string& message) {
+  if (GetLogLevel() < LogLevel::kVerbose) return;
+  std::lock_guard<std::mutex> lock(g_output_mutex);
+  std::fprintf(stderr, "%s\n", message.c_str());
+}
+
+void LogWarning(const std::string& message) {
+  std::lock_guard<std::mutex> lock(g_output_mutex);
+  std::fprintf(stderr, "warning: %s\n", message.c_str());
+}
+
+struct Progress::State {
+  std::atomic<int64_t> done{0};
+  std::atomic<int> last_step{-1};  // last drawn permille (terminal) or decile (plain)
+  bool terminal = false;
+  bool finished = false;
+  Stopwatch watch;
+};
+
+Progress::Progress(std::string label, int64_t total)
+    : label_(std::move(label)), total_(total > 0 ? total : 1), state_(new State) {
+  state_->terminal = isatty(fileno(stderr)) != 0;
+}
+
+Progress::~Progress() {
+  Finish();
+  delete state_;
+}
+
+void Progress::Advance(int64_t amount) {
+  if (GetLogLevel() < LogLevel::kInfo) return;
+  const int64_t done = state_->done.fetch_add(amount) + amount;
+  const int step = state_->terminal ? static_cast<int>(1000 * done / total_)
+                                    : static_cast<int>(10 * done / total_);
+  int last = state_->last_step.load();
+  while (step > last) {
+    if (state_->last_step.compare_exchange_weak(last, step)) {
+      Draw(done, false);
+      break;
+    }
+  }
+}
+
+void Progress::Finish() {
+  if (state_->finished) return;
+  state_->finished = true;
+  if (GetLogLevel() < LogLevel::kInfo) return;
+  Draw(state_->done.load(), true);
+}
+
+void Progress::Draw(int64_t done, bool final) {
+  std::lock_guard<std::mutex> lock(g_output_mutex);
+  const double fraction = std::min(1.0, static_cast<double>(done) / total_);
+  if (state_->terminal) {
+    const int width = 30;
+    const int filled = static_cast<int>(fraction * width);
+    std::string bar(filled, '#');
+    bar.resize(width, '.');
+    std::fprintf(stderr, "\r%s [%s] %5.1f%% %lld/%lld %.1fs%s", label_.c_str(), bar.c_str(),
+                 100.0 * fraction, static_cast<long long>(done), static_cast<long long>(total_),
+                 state_->watch.Seconds(), final ? "\n" : "");
+  } else if (!final || fraction >= 1.0) {
+    std::fprintf(stderr, "%s: %3.0f%% (%lld/%lld, %.1fs)\n", label_.c_str(), 100.0 * fraction,
+                 static_cast<long long>(done), static_cast<long long>(total_),
+                 state_->watch.Seconds());
+  }
+  std::fflush(stderr);
+}
+
+}  // namespace facecap

@@ -1,0 +1,55 @@
+// Logging and progress reporting. A progress bar on a terminal, plain lines otherwise.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <string>
+
+namespace facecap {
+
+enum class LogLevel { kQuiet = 0, kInfo = 1, kVerbose = 2 };
+
+// Process-wide verbosity, set once by the CLI from --quiet / --verbose.
+void SetLogLevel(LogLevel level);
+LogLevel GetLogLevel();
+
+// Messages go to stderr so that stdout carries only a command's results.
+void LogInfo(const std::string& message);
+void LogVerbose(const std::string& message);
+void LogWarning(const std::string& message);
+
+// Progress of one long piece of work (frames, vertices). Thread-safe Advance(). Draws a bar
+// when stderr is a terminal, otherwise prints a plain line at every 10 %. Silent when quiet.
+class Progress {
+ public:
+  Progress(std::string label, int64_t total);
+  ~Progress();
+  Progress(const Progress&) = delete;
+  Progress& operator=(const Progress&) = delete;
+
+  void Advance(int64_t amount = 1);
+  // Ends the bar (also done by the destructor).
+  void Finish();
+
+ private:
+  void Draw(int64_t done, bool final);
+
+  std::string label_;
+  int64_t total_;
+  struct State;
+  State* state_;
+};
+
+// Wall time since construction, in seconds.
+class Stopwatch {
+ public:
+  Stopwatch() : start_(std::chrono::steady_clock::now()) {}
+  double Seconds() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  }
+
+ private:
+  std::chrono::steady_clock::time_point start_;
+};
+
+}  // namespace facecap
