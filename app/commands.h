@@ -1,0 +1,9 @@
+// The commands of the `facecap` executable. Each parses its arguments and calls one stage.
+#pragma once
+
+namespace facecap {
+
+int RunCurvatureCommand(int argc, char** argv);
+int RunDemoCommand(int argc, char** argv);
+
+}  // namespace facecap

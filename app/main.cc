@@ -1,0 +1,64 @@
+// facecap: video-based facial performance capture and feature-point selection.
+// A table of commands; each parses its own arguments and calls one stage.
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+
+#include "app/commands.h"
+#include "core/error.h"
+
+namespace {
+
+struct Command {
+  const char* name;
+  int (*run)(int, char**);
+  const char* summary;
+};
+
+const Command kCommands[] = {
+    {"demo", facecap::RunDemoCommand,
+     "generate a face-like surface, estimate its curvature, print a summary"},
+    {"curvature", facecap::RunCurvatureCommand,
+     "per-vertex curvature (H, K, k1, k2) of a PLY/OBJ mesh over adaptive N-ring patches"},
+};
+
+void PrintUsage(FILE* out) {
+  std::fprintf(out,
+               "facecap: video-based facial performance capture and feature-point selection\n\n"
+               "usage: facecap COMMAND [options]    (facecap COMMAND --help for its options)\n\n"
+               "commands:\n");
+  for (const auto& c : kCommands) std::fprintf(out, "  %-12s %s\n", c.name, c.summary);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    PrintUsage(stderr);
+    return 2;
+  }
+  const std::string name = argv[1];
+  if (name == "--help" || name == "-h" || name == "help") {
+    PrintUsage(stdout);
+    return 0;
+  }
+  for (const auto& c : kCommands) {
+    if (name == c.name) {
+      try {
+        return c.run(argc - 1, argv + 1);
+      } catch (const facecap::Error& e) {
+        std::fprintf(stderr, "facecap %s: error: %s\n", c.name, e.what());
+        return 1;
+      } catch (const std::bad_alloc&) {
+        std::fprintf(stderr, "facecap %s: error: out of memory\n", c.name);
+        return 1;
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "facecap %s: internal error: %s\n", c.name, e.what());
+        return 3;
+      }
+    }
+  }
+  std::fprintf(stderr, "facecap: unknown command '%s' (facecap --help lists them)\n", name.c_str());
+  return 2;
+}

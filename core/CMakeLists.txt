@@ -1,0 +1,19 @@
+add_library(facecap_core
+  curvature.cc
+  curvature_stage.cc
+  files.cc
+  geometry.cc
+  landmarks_file.cc
+  log.cc
+  mesh.cc
+  mesh_check.cc
+  mesh_io.cc
+  sequence.cc
+  synthetic_surfaces.cc
+)
+target_include_directories(facecap_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(facecap_core PRIVATE FACECAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(facecap_core PUBLIC _USE_MATH_DEFINES)
+target_link_libraries(facecap_core
+  PUBLIC Eigen3::Eigen OpenMeshCore
+  PRIVATE TBB::tbb yaml-cpp nlohmann_json::nlohmann_json facecap_warnings)

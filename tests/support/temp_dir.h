@@ -1,0 +1,26 @@
+// A fresh temporary folder per test, removed afterwards.
+#pragma once
+
+#include <string>
+
+namespace facecap::testing {
+
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const std::string& path() const { return path_; }
+  // path() + "/" + name
+  std::string File(const std::string& name) const;
+
+ private:
+  std::string path_;
+};
+
+// Runs the facecap binary with arguments (a shell command line); returns the exit code and
+// fills `output` with stdout and stderr combined.
+int RunFacecap(const std::string& arguments, std::string* output);
+
+}  // namespace facecap::testing
