@@ -68,6 +68,8 @@ void Progress::Finish() {
   if (state_->finished) return;
   state_->finished = true;
   if (GetLogLevel() < LogLevel::kInfo) return;
+  // Plain lines: the 100 % line was already printed by Advance.
+  if (!state_->terminal && state_->last_step.load() >= 10) return;
   Draw(state_->done.load(), true);
 }
 
@@ -82,7 +84,7 @@ void Progress::Draw(int64_t done, bool final) {
     std::fprintf(stderr, "\r%s [%s] %5.1f%% %lld/%lld %.1fs%s", label_.c_str(), bar.c_str(),
                  100.0 * fraction, static_cast<long long>(done), static_cast<long long>(total_),
                  state_->watch.Seconds(), final ? "\n" : "");
-  } else if (!final || fraction >= 1.0) {
+  } else {
     std::fprintf(stderr, "%s: %3.0f%% (%lld/%lld, %.1fs)\n", label_.c_str(), 100.0 * fraction,
                  static_cast<long long>(done), static_cast<long long>(total_),
                  state_->watch.Seconds());

@@ -27,12 +27,24 @@ void CheckMesh(const Mesh& mesh, const std::string& name, double degenerate_area
                          " has a non-finite coordinate " + FormatPoint(p));
     }
   }
+  // The reader's marks first: when it cannot attach a face it re-creates the face from copies of
+  // its vertices, which can leave an original vertex unused; the face is the real problem and
+  // names an element of the file, an "isolated vertex" error would send the user astray.
+  for (const auto fh : mesh.faces()) {
+    if (mesh.status(fh).fixed_nonmanifold()) {
+      throw TopologyError(name + ": face " + std::to_string(fh.idx()) +
+                          " makes a non-manifold edge (an edge shared by more than two faces) or "
+                          "vertex");
+    }
+  }
   for (const auto vh : mesh.vertices()) {
     if (mesh.status(vh).fixed_nonmanifold()) {
       throw TopologyError(name + ": vertex " + std::to_string(vh.idx()) +
                           " was duplicated by the reader because a face at it makes a "
                           "non-manifold edge or vertex");
     }
+  }
+  for (const auto vh : mesh.vertices()) {
     if (mesh.is_isolated(vh)) {
       throw InvalidInput(name + ": vertex " + std::to_string(vh.idx()) +
                          " is isolated (no face uses it); remove it from the file");
@@ -41,13 +53,6 @@ void CheckMesh(const Mesh& mesh, const std::string& name, double degenerate_area
       throw TopologyError(name + ": vertex " + std::to_string(vh.idx()) + " at " +
                           FormatPoint(mesh.point(vh)) +
                           " is non-manifold (separate fans of faces meet only there)");
-    }
-  }
-  for (const auto fh : mesh.faces()) {
-    if (mesh.status(fh).fixed_nonmanifold()) {
-      throw TopologyError(name + ": face " + std::to_string(fh.idx()) +
-                          " makes a non-manifold edge (an edge shared by more than two faces) or "
-                          "vertex");
     }
   }
 

@@ -4,7 +4,9 @@
 #include <OpenMesh/Core/Mesh/PolyMesh_ArrayKernelT.hh>
 #include <OpenMesh/Core/System/omstream.hh>
 
+#include <algorithm>
 #include <fstream>
+#include <sstream>
 #include <vector>
 
 #include "core/error.h"
@@ -40,6 +42,65 @@ void CheckSize(const std::string& path, const std::string& name, const std::vect
   }
 }
 
+// OpenMesh 9.0 reads and writes scalar uchar/char properties of ASCII PLY files as single
+// characters (`stream >> unsigned char`), not as numbers: "200" is read as '2' and the rest of
+// the line shifts, a 9 is written as a tab. Colours (red/green/blue/alpha) are not affected.
+// facecap hands such properties to OpenMesh as int and keeps uchar as the type in the file.
+bool IsColorProperty(const std::string& name) {
+  return name == "red" || name == "green" || name == "blue" || name == "alpha" ||
+         name == "diffuse_red" || name == "diffuse_green" || name == "diffuse_blue";
+}
+
+// Reads the header of a PLY file, up to and including the end_header line. OpenMesh 9.0 loops
+// until memory runs out on a header without end_header (a truncated file), so facecap checks.
+std::string ReadPlyHeader(std::istream& in, const std::string& path) {
+  constexpr size_t kMaxHeaderBytes = 1 << 20;
+  std::string header, line;
+  bool first = true;
+  while (header.size() < kMaxHeaderBytes && std::getline(in, line)) {
+    header += line + "\n";
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (first && line != "ply") throw IoError(path + ": not a PLY file (no 'ply' signature)");
+    first = false;
+    if (line == "end_header") return header;
+  }
+  throw IoError(path + ": truncated or corrupt PLY header (no end_header line)");
+}
+
+// Changes "property uchar NAME" (or char, uint8, int8) to "property int NAME" in an ASCII PLY
+// header for every scalar property but colours; returns the names changed.
+std::vector<std::string> RetypeCharPropertiesAsInt(std::string* header) {
+  std::vector<std::string> names;
+  std::istringstream in(*header);
+  std::string out, line;
+  while (std::getline(in, line)) {
+    std::istringstream words(line);
+    std::string keyword, type, name;
+    words >> keyword >> type >> name;
+    if (keyword == "property" &&
+        (type == "uchar" || type == "char" || type == "uint8" || type == "int8") &&
+        !IsColorProperty(name)) {
+      line = "property int " + name + (line.back() == '\r' ? "\r" : "");
+      names.push_back(name);
+    }
+    out += line + "\n";
+  }
+  *header = out;
+  return names;
+}
+
+// The reverse for writing: "property int NAME" -> "property uchar NAME" in the header part of
+// an ASCII PLY held in `text`.
+void RetypeIntPropertiesAsUchar(std::string* text, const std::vector<std::string>& names) {
+  const size_t header_end = text->find("end_header");
+  for (const auto& name : names) {
+    const std::string from = "property int " + name + "\n";
+    const size_t at = text->find(from);
+    if (at == std::string::npos || at > header_end) continue;
+    text->replace(at, from.size(), "property uchar " + name + "\n");
+  }
+}
+
 }  // namespace
 
 void VertexProperties::AddFloat(const std::string& name, std::vector<float> values) {
@@ -47,6 +108,15 @@ void VertexProperties::AddFloat(const std::string& name, std::vector<float> valu
 }
 void VertexProperties::AddUchar(const std::string& name, std::vector<uint8_t> values) {
   uchars.emplace_back(name, std::move(values));
+}
+void VertexProperties::AddInt(const std::string& name, std::vector<int32_t> values) {
+  ints.emplace_back(name, std::move(values));
+}
+const std::vector<int32_t>* VertexProperties::Int(const std::string& name) const {
+  for (const auto& [n, v] : ints) {
+    if (n == name) return &v;
+  }
+  return nullptr;
 }
 const std::vector<float>* VertexProperties::Float(const std::string& name) const {
   for (const auto& [n, v] : floats) {
@@ -79,11 +149,35 @@ Mesh ReadMesh(const std::string& path, const MeshReadOptions& options, MeshReadR
     }
   }
 
+  // PLY: check the header first; an ASCII file with char properties is read from memory with
+  // those properties declared as int (see RetypeCharPropertiesAsInt).
+  std::vector<std::string> char_properties;
+  std::string retyped_file;
+  if (FileExtension(path) == "ply") {
+    std::ifstream in(path, std::ios::binary);
+    std::string header = ReadPlyHeader(in, path);
+    if (header.find("\nformat ascii") != std::string::npos) {
+      char_properties = RetypeCharPropertiesAsInt(&header);
+      if (!char_properties.empty()) {
+        std::ostringstream body;
+        body << in.rdbuf();
+        retyped_file = header + body.str();
+      }
+    }
+  }
+
   PolyMesh poly;
   poly.request_vertex_colors();
   OpenMesh::IO::Options read_options = OpenMesh::IO::Options::Custom;
   read_options += OpenMesh::IO::Options::VertexColor;
-  if (!OpenMesh::IO::read_mesh(poly, path, read_options)) {
+  bool read_ok = false;
+  if (char_properties.empty()) {
+    read_ok = OpenMesh::IO::read_mesh(poly, path, read_options);
+  } else {
+    std::istringstream in(retyped_file);
+    read_ok = OpenMesh::IO::read_mesh(poly, in, ".ply", read_options);
+  }
+  if (!read_ok) {
     throw IoError(path + ": not a readable " + FileExtension(path) +
                   " mesh (corrupt or truncated file)");
   }
@@ -128,9 +222,25 @@ Mesh ReadMesh(const std::string& path, const MeshReadOptions& options, MeshReadR
       if (auto* f = dynamic_cast<OpenMesh::PropertyT<float>*>(*it)) {
         attributes->AddFloat(name, std::vector<float>(f->data_vector().begin(),
                                                       f->data_vector().begin() + poly.n_vertices()));
+      } else if (auto* i = dynamic_cast<OpenMesh::PropertyT<int>*>(*it);
+                 i != nullptr && std::find(char_properties.begin(), char_properties.end(),
+                                           name) == char_properties.end()) {
+        attributes->AddInt(name, std::vector<int32_t>(i->data_vector().begin(),
+                                                      i->data_vector().begin() + poly.n_vertices()));
       } else if (auto* u = dynamic_cast<OpenMesh::PropertyT<unsigned char>*>(*it)) {
         attributes->AddUchar(name, std::vector<uint8_t>(u->data_vector().begin(),
                                                         u->data_vector().begin() + poly.n_vertices()));
+      } else if (i != nullptr) {  // an ASCII PLY uchar (see RetypeCharPropertiesAsInt)
+        std::vector<uint8_t> values(poly.n_vertices());
+        for (size_t v = 0; v < values.size(); ++v) {
+          const int value = i->data_vector()[v];
+          if (value < 0 || value > 255) {
+            throw InvalidInput(path + ": vertex " + std::to_string(v) + " has " + name + " = " +
+                               std::to_string(value) + ", outside the uchar range 0..255");
+          }
+          values[v] = static_cast<uint8_t>(value);
+        }
+        attributes->AddUchar(name, std::move(values));
       }
     }
     if (read_options.vertex_has_color()) {
@@ -153,13 +263,15 @@ void WriteMesh(const std::string& path, const Mesh& mesh, const VertexProperties
   CheckSupportedExtension(path);
   const bool ply = FileExtension(path) == "ply";
   const bool has_attributes =
-      !attributes.floats.empty() || !attributes.uchars.empty() || !attributes.colors.empty();
+      !attributes.floats.empty() || !attributes.uchars.empty() || !attributes.ints.empty() ||
+      !attributes.colors.empty();
   if (!ply && has_attributes) {
     throw InvalidInput("cannot write " + path + ": vertex properties need a .ply file");
   }
   const size_t n = mesh.n_vertices();
   for (const auto& [name, values] : attributes.floats) CheckSize(path, name, values, n);
   for (const auto& [name, values] : attributes.uchars) CheckSize(path, name, values, n);
+  for (const auto& [name, values] : attributes.ints) CheckSize(path, name, values, n);
   if (!attributes.colors.empty()) CheckSize(path, "color", attributes.colors, n);
 
   Mesh out = mesh;  // properties are added to a copy; the caller's mesh is left as it is
@@ -172,8 +284,25 @@ void WriteMesh(const std::string& path, const Mesh& mesh, const VertexProperties
     out.property(handle).set_persistent(true);
     for (const auto vh : out.vertices()) out.property(handle, vh) = values[vh.idx()];
   }
+  // ASCII PLY: uchar properties go to OpenMesh as int (see RetypeCharPropertiesAsInt).
+  const bool uchar_as_int = ply && encoding == PlyEncoding::kAscii && !attributes.uchars.empty();
+  std::vector<std::string> uchar_names;
   for (const auto& [name, values] : attributes.uchars) {
-    OpenMesh::VPropHandleT<unsigned char> handle;
+    uchar_names.push_back(name);
+    if (uchar_as_int) {
+      OpenMesh::VPropHandleT<int> handle;
+      out.add_property(handle, name);
+      out.property(handle).set_persistent(true);
+      for (const auto vh : out.vertices()) out.property(handle, vh) = values[vh.idx()];
+    } else {
+      OpenMesh::VPropHandleT<unsigned char> handle;
+      out.add_property(handle, name);
+      out.property(handle).set_persistent(true);
+      for (const auto vh : out.vertices()) out.property(handle, vh) = values[vh.idx()];
+    }
+  }
+  for (const auto& [name, values] : attributes.ints) {
+    OpenMesh::VPropHandleT<int> handle;
     out.add_property(handle, name);
     out.property(handle).set_persistent(true);
     for (const auto vh : out.vertices()) out.property(handle, vh) = values[vh.idx()];
@@ -187,7 +316,18 @@ void WriteMesh(const std::string& path, const Mesh& mesh, const VertexProperties
     write_options += OpenMesh::IO::Options::VertexColor;
   }
   WriteAtomically(path, [&](const std::string& tmp) {
-    if (!OpenMesh::IO::write_mesh(out, tmp, write_options, 10)) {
+    if (uchar_as_int) {
+      std::ostringstream text;
+      if (!OpenMesh::IO::write_mesh(out, text, ".ply", write_options, 10)) {
+        throw IoError("cannot write " + path);
+      }
+      std::string content = text.str();
+      RetypeIntPropertiesAsUchar(&content, uchar_names);
+      std::ofstream file(tmp, std::ios::binary);
+      file << content;
+      file.close();
+      if (!file) throw IoError("cannot write " + path);
+    } else if (!OpenMesh::IO::write_mesh(out, tmp, write_options, 10)) {
       throw IoError("cannot write " + path);
     }
   });

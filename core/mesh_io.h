@@ -1,5 +1,5 @@
 // Mesh files through OpenMesh: PLY (ASCII and binary) and OBJ, with extra per-vertex float and
-// uchar properties in PLY (`H`, `K`, `hk_class`, `segment`, ...) and optional vertex colours.
+// uchar and int properties in PLY (`H`, `K`, `hk_class`, `segment`, ...) and optional vertex colours.
 #pragma once
 
 #include <array>
@@ -16,14 +16,17 @@ namespace facecap {
 struct VertexProperties {
   std::vector<std::pair<std::string, std::vector<float>>> floats;
   std::vector<std::pair<std::string, std::vector<uint8_t>>> uchars;
+  std::vector<std::pair<std::string, std::vector<int32_t>>> ints;
   // Optional #V RGB colours (written as red/green/blue uchar properties).
   std::vector<std::array<uint8_t, 3>> colors;
 
   void AddFloat(const std::string& name, std::vector<float> values);
   void AddUchar(const std::string& name, std::vector<uint8_t> values);
+  void AddInt(const std::string& name, std::vector<int32_t> values);
   // The named property, or nullptr.
   const std::vector<float>* Float(const std::string& name) const;
   const std::vector<uint8_t>* Uchar(const std::string& name) const;
+  const std::vector<int32_t>* Int(const std::string& name) const;
 };
 
 // What reading had to do to the file's content (reported by the commands that read meshes).

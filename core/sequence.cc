@@ -253,8 +253,15 @@ MeshSequence LoadSequence(const std::string& spec, const std::string& cache_path
       }
       const Triangles triangles = MeshTriangles(frame);
       const Eigen::Index common = std::min(triangles.rows(), reference.rows());
+      // A triangle may start at any of its corners; the winding must agree.
+      auto same = [](const Eigen::RowVector3i& a, const Eigen::RowVector3i& b) {
+        for (int r = 0; r < 3; ++r) {
+          if (a[0] == b[r] && a[1] == b[(r + 1) % 3] && a[2] == b[(r + 2) % 3]) return true;
+        }
+        return false;
+      };
       for (Eigen::Index f = 0; f < common; ++f) {
-        if (triangles.row(f) != reference.row(f)) {
+        if (!same(triangles.row(f), reference.row(f))) {
           throw TopologyError(files[i] + " (frame " + std::to_string(i) + "): face " +
                               std::to_string(f) + " differs from frame 0 (" +
                               std::to_string(triangles(f, 0)) + " " +
