@@ -19,7 +19,9 @@ option(FACECAP_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(FACECAP_BUILD_BENCHMARKS "Build benchmarks/ (needs CGAL)" ON)
 
 add_library(facecap_warnings INTERFACE)
-target_compile_options(facecap_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-deprecated-copy)
+# maybe-uninitialized fires inside Eigen when OpenMesh stores Eigen vectors (a known false positive).
+target_compile_options(facecap_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-deprecated-copy
+  -Wno-maybe-uninitialized)
 if(FACECAP_WERROR)
   target_compile_options(facecap_warnings INTERFACE -Werror)
 endif()
@@ -36,6 +38,8 @@ find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
 
 add_subdirectory(core)
+add_subdirectory(capture)
+add_subdirectory(select)
 add_subdirectory(app)
 
 if(FACECAP_BUILD_TESTS)

@@ -2,7 +2,8 @@ add_executable(facecap
   main.cc
   command_curvature.cc
   command_demo.cc
+  command_select.cc
 )
-target_link_libraries(facecap PRIVATE facecap_core CLI11::CLI11 nlohmann_json::nlohmann_json facecap_warnings)
+target_link_libraries(facecap PRIVATE facecap_core facecap_select CLI11::CLI11 nlohmann_json::nlohmann_json facecap_warnings)
 # The executable sits at the top of the build folder: build/facecap.
 set_target_properties(facecap PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

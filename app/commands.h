@@ -5,5 +5,6 @@ namespace facecap {
 
 int RunCurvatureCommand(int argc, char** argv);
 int RunDemoCommand(int argc, char** argv);
+int RunSelectCommand(int argc, char** argv);
 
 }  // namespace facecap

@@ -21,6 +21,8 @@ const Command kCommands[] = {
      "generate a face-like surface, estimate its curvature, print a summary"},
     {"curvature", facecap::RunCurvatureCommand,
      "per-vertex curvature (H, K, k1, k2) of a PLY/OBJ mesh over adaptive N-ring patches"},
+    {"select", facecap::RunSelectCommand,
+     "select N feature points on a mesh sequence (segments, range of motion, quotas)"},
 };
 
 void PrintUsage(FILE* out) {

@@ -1,13 +1,18 @@
+find_package(PNG REQUIRED)
+
 add_library(facecap_core
   curvature.cc
   curvature_stage.cc
   files.cc
   geometry.cc
+  image.cc
   landmarks_file.cc
   log.cc
   mesh.cc
   mesh_check.cc
   mesh_io.cc
+  render.cc
+  rigid.cc
   sequence.cc
   synthetic_surfaces.cc
 )
@@ -16,4 +21,4 @@ target_compile_definitions(facecap_core PRIVATE FACECAP_SOURCE_DIR="${PROJECT_SO
 target_compile_definitions(facecap_core PUBLIC _USE_MATH_DEFINES)
 target_link_libraries(facecap_core
   PUBLIC Eigen3::Eigen OpenMeshCore
-  PRIVATE TBB::tbb yaml-cpp nlohmann_json::nlohmann_json facecap_warnings)
+  PRIVATE TBB::tbb PNG::PNG yaml-cpp nlohmann_json::nlohmann_json facecap_warnings)

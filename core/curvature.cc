@@ -9,12 +9,16 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <queue>
 
 #include "core/error.h"
+#include "core/log.h"
 
 namespace facecap {
 namespace {
+
+constexpr int kProgressVertices = 500000;
 
 int NumCoefficients(CurvatureFit fit) { return fit == CurvatureFit::kCubic ? 10 : 6; }
 
@@ -161,8 +165,12 @@ CurvatureNeighbourhoods BuildCurvatureNeighbourhoods(const Mesh& topology,
   result.patch_units = limit;
   result.max_rings = options.max_rings;
 
+  // Long work shows progress (only big meshes: small ones finish before a bar is useful).
+  std::unique_ptr<Progress> progress;
+  if (n >= kProgressVertices) progress = std::make_unique<Progress>("curvature patches", n);
   tbb::enumerable_thread_specific<BuildWorkspace> workspaces([n] { return BuildWorkspace(n); });
   tbb::parallel_for(tbb::blocked_range<int>(0, n, 256), [&](const tbb::blocked_range<int>& r) {
+    if (progress) progress->Advance(static_cast<int64_t>(r.size()));
     BuildWorkspace& ws = workspaces.local();
     for (int v = r.begin(); v < r.end(); ++v) {
       CollectRings(adjacency, v, options.max_rings, ws);
@@ -303,38 +311,46 @@ struct Derivatives {
 // against the polynomial basis (N terms) of the parameters; returns the coefficients (N x 3,
 // unused columns zero) in unscaled parameters around the centre parameter `center_uv`.
 // Fixed sizes keep the per-vertex work free of heap allocation.
-template <int N>
+template <int N, int D>
 bool FitPolynomialsN(const FitWorkspace& ws, int count, const Eigen::Vector2d& center_uv,
-                     int first_dim, double weight_sigma, Eigen::Matrix<double, 10, 3>* out) {
+                     double weight_sigma, Eigen::Matrix<double, 10, 3>* out) {
   // Scale parameters to about [-1, 1] for conditioning.
   double radius2 = 0.0;
   for (int i = 0; i < count; ++i) radius2 = std::max(radius2, (ws.uv[i] - center_uv).squaredNorm());
   if (!(radius2 > 0)) return false;
   const double inv_radius = 1.0 / std::sqrt(radius2);
   const double inv_two_s2 = weight_sigma > 0 ? 1.0 / (2.0 * weight_sigma * weight_sigma) : 0.0;
-  Eigen::Matrix<double, N, N> ata = Eigen::Matrix<double, N, N>::Zero();
-  Eigen::Matrix<double, N, 3> atb = Eigen::Matrix<double, N, 3>::Zero();
+  // Upper triangle of the normal equations, accumulated in plain arrays (unrolled by the
+  // compiler for the fixed N); D value columns: z only for a height field, x y z otherwise.
+  double ata[N][N] = {};
+  double atb[N][D] = {};
   double phi[10];
   for (int i = 0; i < count; ++i) {
     const double a = (ws.uv[i].x() - center_uv.x()) * inv_radius;
     const double b = (ws.uv[i].y() - center_uv.y()) * inv_radius;
     const double w = inv_two_s2 > 0 ? std::exp(-(a * a + b * b) * inv_two_s2) : 1.0;
     Basis(a, b, N, phi);
-    const Eigen::Map<const Eigen::Matrix<double, N, 1>> basis(phi);
-    ata.template selfadjointView<Eigen::Upper>().rankUpdate(basis, w);
-    Eigen::Vector3d value = ws.local[i];
-    for (int d = 0; d < first_dim; ++d) value[d] = 0.0;
-    atb.noalias() += (w * basis) * value.transpose();
+    const Eigen::Vector3d& value = ws.local[i];
+    for (int r = 0; r < N; ++r) {
+      const double wr = w * phi[r];
+      for (int c = r; c < N; ++c) ata[r][c] += wr * phi[c];
+      for (int d = 0; d < D; ++d) atb[r][d] += wr * value[3 - D + d];
+    }
   }
-  Eigen::Matrix<double, N, N> full = ata.template selfadjointView<Eigen::Upper>();
+  Eigen::Matrix<double, N, N> full;
+  Eigen::Matrix<double, N, D> rhs;
+  for (int r = 0; r < N; ++r) {
+    for (int c = r; c < N; ++c) full(r, c) = full(c, r) = ata[r][c];
+    for (int d = 0; d < D; ++d) rhs(r, d) = atb[r][d];
+  }
   Eigen::LDLT<Eigen::Matrix<double, N, N>> ldlt(full);
-  Eigen::Matrix<double, N, 3> solution;
+  Eigen::Matrix<double, N, D> solution;
   if (ldlt.info() == Eigen::Success && ldlt.rcond() > 1e-12) {
-    solution = ldlt.solve(atb);
+    solution = ldlt.solve(rhs);
   } else {
     // Nearly singular (points almost on a line): a small ridge keeps the answer finite.
     full.diagonal().array() += 1e-8 * full.trace() / N + 1e-12;
-    solution = full.ldlt().solve(atb);
+    solution = full.ldlt().solve(rhs);
   }
   if (!solution.allFinite()) return false;
   // Undo the parameter scaling: the coefficient of a^i b^j scales by inv_radius^(i+j).
@@ -343,15 +359,19 @@ bool FitPolynomialsN(const FitWorkspace& ws, int count, const Eigen::Vector2d& c
   for (int r = 0; r < N; ++r) {
     double scale = 1.0;
     for (int k = 0; k < degree[r]; ++k) scale *= inv_radius;
-    out->row(r) = scale * solution.row(r);
+    for (int d = 0; d < D; ++d) (*out)(r, 3 - D + d) = scale * solution(r, d);
   }
   return true;
 }
 
 bool FitPolynomials(const FitWorkspace& ws, int count, const Eigen::Vector2d& center_uv, int num,
                     int first_dim, double weight_sigma, Eigen::Matrix<double, 10, 3>* out) {
-  return num == 10 ? FitPolynomialsN<10>(ws, count, center_uv, first_dim, weight_sigma, out)
-                   : FitPolynomialsN<6>(ws, count, center_uv, first_dim, weight_sigma, out);
+  if (first_dim == 2) {
+    return num == 10 ? FitPolynomialsN<10, 1>(ws, count, center_uv, weight_sigma, out)
+                     : FitPolynomialsN<6, 1>(ws, count, center_uv, weight_sigma, out);
+  }
+  return num == 10 ? FitPolynomialsN<10, 3>(ws, count, center_uv, weight_sigma, out)
+                   : FitPolynomialsN<6, 3>(ws, count, center_uv, weight_sigma, out);
 }
 
 struct CurvatureAtVertex {
@@ -512,8 +532,13 @@ VertexCurvatures EstimateCurvature(const Triangles& triangles,
   out.normal.resize(n, 3);
   std::atomic<int> undetermined{0};
 
-  tbb::enumerable_thread_specific<FitWorkspace> workspaces([n] { return FitWorkspace(n); });
+  std::unique_ptr<Progress> progress;
+  if (n >= kProgressVertices) progress = std::make_unique<Progress>("curvature fit", n);
+  tbb::enumerable_thread_specific<FitWorkspace> workspaces([n, intrinsic] {
+    return FitWorkspace(intrinsic ? n : 0);
+  });
   tbb::parallel_for(tbb::blocked_range<int>(0, n, 512), [&](const tbb::blocked_range<int>& r) {
+    if (progress) progress->Advance(static_cast<int64_t>(r.size()));
     FitWorkspace& ws = workspaces.local();
     Eigen::Matrix<double, 10, 3> coefficients;
     for (int v = r.begin(); v < r.end(); ++v) {

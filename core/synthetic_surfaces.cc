@@ -1,6 +1,8 @@
 #include "core/synthetic_surfaces.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <functional>
 #include <map>
 #include <random>
@@ -422,6 +424,88 @@ FaceLikeSurface MakeFaceLikeSurface(int approx_vertices, const SurfaceOptions& o
   face.pronasale = nearest(0.0, -8.0);
   Finish(&face.surface, options);
   return face;
+}
+
+namespace {
+
+double Smoothstep(double e0, double e1, double x) {
+  const double t = std::clamp((x - e0) / (e1 - e0), 0.0, 1.0);
+  return t * t * (3 - 2 * t);
+}
+
+// Activation of expression `k` of `count` at time t in [0, 1): each in turn over the first
+// half, then all together in the second half.
+double Activation(int k, int count, double t) {
+  if (t < 0.5) {
+    const double start = 0.5 * k / count, end = 0.5 * (k + 1) / count;
+    if (t < start || t >= end) return 0.0;
+    const double s = std::sin(kPi * (t - start) / (end - start));
+    return s * s;
+  }
+  const double s = std::sin(kPi * (t - 0.5) / 0.5 * (1.0 + 0.25 * k));
+  return s * s;
+}
+
+}  // namespace
+
+FaceLikeSequence MakeFaceLikeSequence(int approx_vertices, int frames,
+                                      const SurfaceOptions& options) {
+  if (frames < 1) throw InvalidInput("a sequence needs at least one frame");
+  FaceLikeSurface face = MakeFaceLikeSurface(approx_vertices, options);
+  FaceLikeSequence out;
+  out.endocanthion_left = face.endocanthion_left;
+  out.endocanthion_right = face.endocanthion_right;
+  out.pronasale = face.pronasale;
+  const PositionsD rest = MeshPositions(face.surface.mesh);
+  auto nearest = [&](double x, double y) {
+    int best = 0;
+    double best_d = std::numeric_limits<double>::infinity();
+    for (Eigen::Index v = 0; v < rest.rows(); ++v) {
+      const double d = std::hypot(rest(v, 0) - x, rest(v, 1) - y);
+      if (d < best_d) {
+        best_d = d;
+        best = static_cast<int>(v);
+      }
+    }
+    return best;
+  };
+  out.cheilion_left = nearest(20.0, -38.5);
+  out.cheilion_right = nearest(-20.0, -38.5);
+  out.sequence = MeshSequence(face.surface.mesh);
+  out.sequence.Clear();
+  PositionsF frame(rest.rows(), 3);
+  for (int f = 0; f < frames; ++f) {
+    const double t = frames > 1 ? static_cast<double>(f) / frames : 0.0;
+    const double jaw = Activation(0, 4, t), smile = Activation(1, 4, t),
+                 brows = Activation(2, 4, t), fold = Activation(3, 4, t);
+    for (Eigen::Index v = 0; v < rest.rows(); ++v) {
+      const double x = rest(v, 0), y = rest(v, 1);
+      Eigen::Vector3d d = Eigen::Vector3d::Zero();
+      // Jaw drop: the chin and lower lip move down and back, fading above the mouth line.
+      const double lower = Smoothstep(-36.0, -50.0, y) * std::exp(-std::pow(x / 45.0, 2));
+      d += jaw * lower * Eigen::Vector3d(0.0, -12.0, -4.0);
+      // Smile: mouth corners move out and up.
+      for (const double side : {-1.0, 1.0}) {
+        const double w = Gauss2(x, y, side * 20, -38.5, 11, 9);
+        d += smile * w * Eigen::Vector3d(side * 4.0, 3.0, -1.0);
+        // Brow raise.
+        d += brows * Gauss2(x, y, side * 31, 46, 14, 9) * Eigen::Vector3d(0.0, 5.0, 0.5);
+        // Nasolabial fold: a crease from the nose wing to the mouth corner that deepens and
+        // moves outward with the smile.
+        const Eigen::Vector2d a(side * 13.0, -16.0), b(side * 24.0, -40.0);
+        const Eigen::Vector2d p(x, y);
+        const double s = std::clamp((p - a).dot(b - a) / (b - a).squaredNorm(), 0.0, 1.0);
+        const double across = (p - (a + s * (b - a))).norm();
+        const double shift = 2.0 * (smile + fold);  // the crease line moves outward
+        const double centre = across - shift;
+        d.z() -= (1.0 * fold + 0.5 * smile) * std::exp(-0.5 * std::pow(centre / 2.5, 2)) *
+                 std::sin(kPi * s);
+      }
+      frame.row(v) = (rest.row(v).transpose() + d).cast<float>().transpose();
+    }
+    out.sequence.AddFrame(frame);
+  }
+  return out;
 }
 
 }  // namespace facecap

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "core/mesh.h"
+#include "core/sequence.h"
 
 namespace facecap {
 
@@ -59,6 +60,20 @@ struct FaceLikeSurface {
   int pronasale = -1;
 };
 FaceLikeSurface MakeFaceLikeSurface(int approx_vertices, const SurfaceOptions& options = {});
+
+// The face-like surface animated through a small range of motion: a jaw drop, a smile, brow
+// raises and nasolabial folds that deepen with the smile (a crease that moves and sharpens),
+// each in turn and then together, with magnitudes of a few millimetres. Frame 0 is neutral.
+struct FaceLikeSequence {
+  MeshSequence sequence;
+  int endocanthion_left = -1;
+  int endocanthion_right = -1;
+  int pronasale = -1;
+  int cheilion_left = -1;
+  int cheilion_right = -1;
+};
+FaceLikeSequence MakeFaceLikeSequence(int approx_vertices, int frames,
+                                      const SurfaceOptions& options = {});
 
 // Moves every vertex along its (area-weighted) normal by Gaussian noise of `sigma` mesh units.
 void AddNormalNoise(Mesh& mesh, double sigma, uint32_t seed);

@@ -5,6 +5,7 @@ include(GoogleTest)
 
 add_library(facecap_test_support
   support/metrics.cc
+  support/moving_crease.cc
   support/temp_dir.cc
 )
 target_include_directories(facecap_test_support PUBLIC ${PROJECT_SOURCE_DIR})
@@ -18,7 +19,10 @@ function(facecap_add_test name source)
   target_link_libraries(${name} PRIVATE facecap_test_support GTest::gtest_main ${ARG_LIBS}
     facecap_warnings)
   target_compile_definitions(${name} PRIVATE FACECAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  add_dependencies(${name} facecap)
+  # Tests of the command line (tests/app/) run the facecap binary: build it first.
+  if(source MATCHES "^app/")
+    add_dependencies(${name} facecap)
+  endif()
   if(ARG_LABELS)
     gtest_discover_tests(${name} PROPERTIES LABELS "${ARG_LABELS}" DISCOVERY_TIMEOUT 60)
   else()
@@ -27,3 +31,18 @@ function(facecap_add_test name source)
 endfunction()
 
 facecap_add_test(curvature_test core/curvature_test.cc LIBS TBB::tbb)
+facecap_add_test(mesh_io_test core/mesh_io_test.cc)
+facecap_add_test(hk_classification_test select/hk_classification_test.cc LIBS facecap_select)
+facecap_add_test(segmentation_test select/segmentation_test.cc LIBS facecap_select)
+facecap_add_test(selection_test select/selection_test.cc LIBS facecap_select)
+facecap_add_test(canonical_face_test capture/canonical_face_test.cc LIBS facecap_capture)
+facecap_add_test(mesh_check_test core/mesh_check_test.cc)
+facecap_add_test(render_test core/render_test.cc)
+facecap_add_test(image_test core/image_test.cc)
+facecap_add_test(range_of_motion_test select/range_of_motion_test.cc LIBS facecap_select)
+facecap_add_test(sequence_test core/sequence_test.cc)
+facecap_add_test(geometry_test core/geometry_test.cc)
+facecap_add_test(landmarks_file_test core/landmarks_file_test.cc)
+facecap_add_test(synthetic_surfaces_test core/synthetic_surfaces_test.cc)
+facecap_add_test(curvature_cli_test app/curvature_cli_test.cc)
+facecap_add_test(select_stage_test select/select_stage_test.cc LIBS facecap_select)

@@ -1,0 +1,41 @@
+#include "core/rigid.h"
+
+#include <Eigen/SVD>
+
+#include "core/error.h"
+
+namespace facecap {
+
+RigidTransform RigidTransform::Inverse() const {
+  RigidTransform inverse;
+  inverse.rotation = rotation.transpose();
+  inverse.translation = -(rotation.transpose() * translation);
+  return inverse;
+}
+
+RigidTransform FitRigid(const PositionsD& from, const PositionsD& to,
+                        const Eigen::VectorXd& weights) {
+  if (from.rows() != to.rows() || from.rows() == 0 ||
+      (weights.size() != 0 && weights.size() != from.rows())) {
+    throw InvalidInput("rigid fit: point sets and weights must have the same, non-zero size");
+  }
+  const Eigen::VectorXd w =
+      weights.size() == 0 ? Eigen::VectorXd::Ones(from.rows()) : weights;
+  const double total = w.sum();
+  if (!(total > 0)) throw InvalidInput("rigid fit: the weights sum to zero");
+  const Eigen::RowVector3d from_mean = (w.transpose() * from) / total;
+  const Eigen::RowVector3d to_mean = (w.transpose() * to) / total;
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  for (Eigen::Index i = 0; i < from.rows(); ++i) {
+    covariance += w[i] * (from.row(i) - from_mean).transpose() * (to.row(i) - to_mean);
+  }
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(covariance, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d correction = Eigen::Matrix3d::Identity();
+  if ((svd.matrixV() * svd.matrixU().transpose()).determinant() < 0) correction(2, 2) = -1;
+  RigidTransform t;
+  t.rotation = svd.matrixV() * correction * svd.matrixU().transpose();
+  t.translation = to_mean.transpose() - t.rotation * from_mean.transpose();
+  return t;
+}
+
+}  // namespace facecap

@@ -1,0 +1,16 @@
+# Ceres (the range-of-motion curve fit) stays private: no select header includes it.
+find_package(Ceres REQUIRED)
+
+add_library(facecap_select
+  hk_classification.cc
+  motion.cc
+  range_of_motion.cc
+  sequence_analysis.cc
+  segmentation.cc
+  selection.cc
+  selection_picture.cc
+  select_stage.cc
+)
+target_link_libraries(facecap_select
+  PUBLIC facecap_core
+  PRIVATE TBB::tbb nlohmann_json::nlohmann_json Ceres::ceres facecap_warnings)

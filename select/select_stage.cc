@@ -1,0 +1,259 @@
+#include "select/select_stage.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "core/curvature_stage.h"
+#include "core/error.h"
+#include "core/files.h"
+#include "core/landmarks_file.h"
+#include "core/log.h"
+#include "core/mesh_io.h"
+#include "select/motion.h"
+#include "select/selection_picture.h"
+
+namespace facecap {
+using nlohmann::json;
+
+RangeOfMotionMode ParseRangeOfMotionMode(const std::string& text) {
+  if (text == "auto") return RangeOfMotionMode::kAuto;
+  if (text == "on") return RangeOfMotionMode::kOn;
+  if (text == "off") return RangeOfMotionMode::kOff;
+  throw InvalidInput("unknown range-of-motion mode '" + text + "' (choose auto, on or off)");
+}
+
+void SelectJob::Check() const {
+  analysis.Check();
+  range_of_motion.Check();
+  if (sequence.empty()) throw InvalidInput("select: no sequence given (--sequence)");
+  if (out_dir.empty()) throw InvalidInput("select: no output folder given (--out DIR)");
+  if (landmarks.empty() && !mm_per_unit) {
+    throw InvalidInput("no scale: give --landmarks L.json (with endocanthion_left/right) or "
+                       "--mm-per-unit S");
+  }
+  if (mm_per_unit && (!(*mm_per_unit > 0) || !std::isfinite(*mm_per_unit))) {
+    throw InvalidInput("--mm-per-unit must be positive");
+  }
+  if (selection.num_points < 1) throw InvalidInput("--points must be at least 1");
+}
+
+namespace {
+
+SelectResult ComputeOn(const SelectJob& job, const MeshSequence& sequence, double seconds_read) {
+  SelectResult r;
+  Stopwatch watch;
+  r.num_frames = sequence.num_frames();
+  r.num_vertices = sequence.num_vertices();
+  const Mesh frame0_mesh = sequence.FrameMesh(0);
+  r.mm_per_unit = ResolveMmPerUnit(frame0_mesh, job.mm_per_unit, job.landmarks,
+                                   job.intercanthal_mm, job.population, &r.scale_source);
+  std::vector<CharacteristicPoint> characteristic;
+  if (!job.landmarks.empty()) {
+    LandmarkSet landmarks = ReadLandmarks(job.landmarks);
+    ResolveLandmarks(&landmarks, frame0_mesh, job.landmarks);
+    for (const auto& l : landmarks.landmarks) characteristic.push_back({l.vertex, l.name});
+  }
+  job.selection.Check(r.num_vertices, static_cast<int>(characteristic.size()));
+  const bool wants_motion = job.selection.quota == QuotaMode::kMotion;
+  if (r.num_frames < 2 && (job.range_of_motion_mode == RangeOfMotionMode::kOn || wants_motion)) {
+    throw InvalidInput("the sequence has one frame, but " +
+                       std::string(wants_motion ? "--quota motion" : "--range-of-motion on") +
+                       " needs the frames of a range of motion");
+  }
+  if (job.range_of_motion_mode == RangeOfMotionMode::kOn && characteristic.empty()) {
+    throw InvalidInput("--range-of-motion on needs characteristic points (--landmarks)");
+  }
+  r.seconds_read = seconds_read + watch.Seconds();
+
+  watch = Stopwatch();
+  const VertexAdjacency adjacency = BuildAdjacency(sequence.topology());
+  SequenceAnalysisOptions analysis_options = job.analysis;
+  analysis_options.hk.patch_mm = job.analysis.curvature.patch_mm;
+  r.analysis = AnalyzeSequence(sequence, adjacency, r.mm_per_unit, analysis_options);
+  r.seconds_analysis = watch.Seconds();
+
+  watch = Stopwatch();
+  const PositionsD frame0 = sequence.Frame(0).cast<double>();
+  r.refined = job.range_of_motion_mode != RangeOfMotionMode::kOff && r.num_frames > 1 &&
+              !characteristic.empty();
+  if (r.refined) {
+    r.range_of_motion = RefineWithRangeOfMotion(adjacency, frame0, r.analysis.vertex_areas,
+                                                r.analysis.base, r.analysis.edge_frequency,
+                                                characteristic, r.mm_per_unit, job.range_of_motion);
+    r.segments = r.range_of_motion.segments;
+  } else {
+    r.segments = r.analysis.base;
+  }
+  r.seconds_refine = watch.Seconds();
+
+  watch = Stopwatch();
+  std::vector<double> weights;
+  if (wants_motion) {
+    weights = SegmentMotionWeights(r.segments, r.analysis.vertex_areas,
+                                   VertexMotionRms(sequence, r.analysis.vertex_areas));
+  }
+  r.selection = SelectFeaturePoints(adjacency, frame0, r.analysis.vertex_areas, r.segments,
+                                    characteristic, weights, job.selection);
+  std::vector<int> vertices;
+  for (const auto& p : r.selection.points) vertices.push_back(p.vertex);
+  r.coverage_radius_mm = CoverageRadius(adjacency, frame0, vertices) * r.mm_per_unit;
+  r.coverage_bound_mm =
+      2.0 * std::sqrt(r.analysis.vertex_areas.sum() / vertices.size()) * r.mm_per_unit;
+  r.seconds_select = watch.Seconds();
+  return r;
+}
+
+MeshSequence LoadJobSequence(const SelectJob& job) {
+  job.Check();
+  return LoadSequence(job.sequence, job.cache, job.frames);
+}
+
+}  // namespace
+
+SelectResult ComputeSelection(const SelectJob& job) {
+  Stopwatch watch;
+  const MeshSequence sequence = LoadJobSequence(job);
+  return ComputeOn(job, sequence, watch.Seconds());
+}
+
+namespace {
+
+json SelectionJson(const SelectJob& job, const SelectResult& r, const PositionsD& frame0) {
+  json doc;
+  doc["requested"] = job.selection.num_points;
+  doc["strategy"] = ToString(job.selection.strategy);
+  doc["quota"] = ToString(job.selection.quota);
+  doc["mm_per_unit"] = r.mm_per_unit;
+  doc["points"] = json::array();
+  for (const auto& p : r.selection.points) {
+    json e;
+    e["vertex"] = p.vertex;
+    e["role"] = ToString(p.role);
+    e["segment"] = p.segment;
+    if (!p.name.empty()) e["name"] = p.name;
+    e["position"] = {frame0(p.vertex, 0), frame0(p.vertex, 1), frame0(p.vertex, 2)};
+    doc["points"].push_back(e);
+  }
+  doc["segments"] = json::array();
+  const double mm2 = r.mm_per_unit * r.mm_per_unit;
+  for (const auto& q : r.selection.quotas) {
+    doc["segments"].push_back({{"segment", q.segment},
+                               {"class", ToString(HkClass(r.segments.segment_class[q.segment]))},
+                               {"area_mm2", q.area * mm2},
+                               {"weight", q.weight},
+                               {"vertices", q.vertices},
+                               {"landmarks", q.landmarks},
+                               {"quota", q.quota}});
+  }
+  return doc;
+}
+
+void WriteJson(const std::string& path, const json& doc) {
+  WriteAtomically(path, [&](const std::string& tmp) {
+    std::ofstream out(tmp);
+    out << doc.dump(1) << "\n";
+    out.close();
+    if (!out) throw IoError("cannot write " + path);
+  });
+}
+
+std::vector<float> ToVector(const Eigen::VectorXf& x) {
+  return std::vector<float>(x.data(), x.data() + x.size());
+}
+
+}  // namespace
+
+SelectResult RunSelectJob(const SelectJob& job) {
+  Stopwatch read_watch;
+  const MeshSequence sequence = LoadJobSequence(job);
+  SelectResult r = ComputeOn(job, sequence, read_watch.Seconds());
+  Stopwatch watch;
+  // Everything is computed: now write, each file atomically.
+  std::error_code ec;
+  std::filesystem::create_directories(job.out_dir, ec);
+  if (ec) throw IoError("cannot create " + job.out_dir + ": " + ec.message());
+  const Mesh mesh = sequence.FrameMesh(0);
+  const PositionsD frame0 = sequence.Frame(0).cast<double>();
+
+  WriteJson(job.out_dir + "/feature_points.json", SelectionJson(job, r, frame0));
+
+  VertexProperties curvature;
+  curvature.AddFloat("H", ToVector(r.analysis.frame0.H));
+  curvature.AddFloat("K", ToVector(r.analysis.frame0.K));
+  curvature.AddFloat("k1", ToVector(r.analysis.frame0.k1));
+  curvature.AddFloat("k2", ToVector(r.analysis.frame0.k2));
+  curvature.AddUchar("hk_class", r.analysis.frame0_class);
+  WriteMesh(job.out_dir + "/curvature.ply", mesh, curvature);
+
+  VertexProperties segments;
+  segments.AddInt("segment", std::vector<int32_t>(r.segments.segment_of.begin(),
+                                                  r.segments.segment_of.end()));
+  segments.colors = SegmentColours(r.segments);
+  WriteMesh(job.out_dir + "/segments.ply", mesh, segments);
+
+  if (job.write_picture) {
+    WriteSelectionPicture(job.out_dir + "/selection.png", mesh, r.segments, r.selection,
+                          r.refined ? &r.range_of_motion : nullptr);
+  }
+  r.seconds_write = watch.Seconds();
+
+  json report;
+  report["input"] = {{"sequence", job.sequence}, {"cache", job.cache},
+                     {"landmarks", job.landmarks}, {"frames", r.num_frames},
+                     {"vertices", r.num_vertices}};
+  report["scale"] = {{"mm_per_unit", r.mm_per_unit}, {"source", r.scale_source}};
+  const auto& c = job.analysis.curvature;
+  report["parameters"] = {
+      {"points", job.selection.num_points},
+      {"strategy", ToString(job.selection.strategy)},
+      {"quota", ToString(job.selection.quota)},
+      {"seed", job.selection.seed},
+      {"curvature", {{"patch_mm", c.patch_mm}, {"max_rings", c.max_rings},
+                     {"fit", ToString(c.fit)}, {"param", ToString(c.param)}}},
+      {"hk", {{"eps_h_per_mm", job.analysis.hk.EpsH()}, {"eps_k_per_mm2", job.analysis.hk.EpsK()}}},
+      {"min_segment_area_mm2", job.analysis.segmentation.min_area_mm2},
+      {"range_of_motion", r.refined}};
+  report["segmentation"] = {{"raw_regions_frame0_modal", r.analysis.base.raw_regions},
+                            {"base_segments", r.analysis.base.num_segments()},
+                            {"segments", r.segments.num_segments()},
+                            {"segments_per_frame", r.analysis.frame_segments},
+                            {"range_of_motion_curves", r.range_of_motion.curves.size()}};
+  report["coverage"] = {{"radius_mm", r.coverage_radius_mm}, {"bound_mm", r.coverage_bound_mm}};
+  report["timings_s"] = {{"read", r.seconds_read}, {"analysis", r.seconds_analysis},
+                         {"refine", r.seconds_refine}, {"select", r.seconds_select},
+                         {"write", r.seconds_write}};
+  report["segments"] = SelectionJson(job, r, frame0)["segments"];
+  WriteJson(job.out_dir + "/report.json", report);
+  return r;
+}
+
+std::string SelectResult::ToText() const {
+  std::ostringstream out;
+  int counts[5] = {0, 0, 0, 0, 0};
+  for (const auto& p : selection.points) ++counts[static_cast<int>(p.role)];
+  out << "sequence        " << num_vertices << " vertices x " << num_frames << " frames\n";
+  out << "scale           " << mm_per_unit << " mm per unit, from " << scale_source << "\n";
+  out << "segments        " << analysis.base.raw_regions << " raw regions -> "
+      << analysis.base.num_segments() << " after merging";
+  if (refined) {
+    out << " -> " << segments.num_segments() << " after range-of-motion refinement ("
+        << range_of_motion.curves.size() << " curves)";
+  }
+  out << "\n";
+  out << "points          " << selection.points.size() << ": " << counts[0] << " landmarks, "
+      << counts[1] << " deepest, " << counts[2] << " edge, " << counts[3] << " farthest";
+  if (counts[4] > 0) out << ", " << counts[4] << " sampled";
+  out << "\n";
+  out << "coverage        every vertex within " << coverage_radius_mm
+      << " mm (along edges) of a point; 2 sqrt(area/N) = " << coverage_bound_mm << " mm\n";
+  out << "time            read " << seconds_read << " s, curvature+segments " << seconds_analysis
+      << " s, refinement " << seconds_refine << " s, selection " << seconds_select << " s, write "
+      << seconds_write << " s\n";
+  return out.str();
+}
+
+}  // namespace facecap
