@@ -2,6 +2,7 @@
 
 #include <ceres/ceres.h>
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <functional>
@@ -12,8 +13,6 @@
 #include <string>
 #include <unordered_map>
 #include <utility>
-
-#include <Eigen/Eigenvalues>
 
 #include "core/error.h"
 #include "core/log.h"
@@ -35,7 +34,8 @@ class PointGrid {
  public:
   PointGrid(const std::vector<Eigen::Vector3d>& points, double cell)
       : points_(points), cell_(cell) {
-    for (int i = 0; i < static_cast<int>(points.size()); ++i) cells_[Key(Cell(points[i]))].push_back(i);
+    for (int i = 0; i < static_cast<int>(points.size()); ++i)
+      cells_[Key(Cell(points[i]))].push_back(i);
   }
 
   // Indices of the points within `radius` (<= cell) of p, p's own index included.
@@ -285,7 +285,8 @@ std::vector<int> SnapPath(const VertexAdjacency& adjacency, const PositionsD& po
 
 // The two members of `members` extreme along the principal axis of their positions
 // (lowest index on ties): the ends of a cluster that has no characteristic points near them.
-std::pair<int, int> PrincipalExtremes(const PositionsD& positions, const std::vector<int>& members) {
+std::pair<int, int> PrincipalExtremes(const PositionsD& positions,
+                                      const std::vector<int>& members) {
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const int v : members) mean += positions.row(v).transpose();
   mean /= static_cast<double>(members.size());
@@ -369,8 +370,8 @@ std::vector<int> CutAlongPaths(const VertexAdjacency& adjacency, const Positions
   piece_class->resize(piece_base.size());
   for (size_t p = 0; p < piece_base.size(); ++p) {
     const int b = piece_base[p];
-    (*piece_class)[p] = b >= 0 && b < static_cast<int>(base.segment_class.size())
-                            ? base.segment_class[b] : 0;
+    (*piece_class)[p] =
+        b >= 0 && b < static_cast<int>(base.segment_class.size()) ? base.segment_class[b] : 0;
   }
   return piece;
 }
@@ -414,9 +415,9 @@ std::vector<int> MergeSmallSegments(const VertexAdjacency& adjacency, const Posi
     bool target_same = false;
     for (const auto& [other, length] : border[s]) {
       const bool same = origin[other] == origin[s];
-      const bool better = (same && !target_same) ||
-                          (same == target_same &&
-                           (length > longest || (length == longest && other < target)));
+      const bool better =
+          (same && !target_same) ||
+          (same == target_same && (length > longest || (length == longest && other < target)));
       if (better) target = other, longest = length, target_same = same;
     }
     parent[s] = target;
@@ -431,7 +432,9 @@ std::vector<int> MergeSmallSegments(const VertexAdjacency& adjacency, const Posi
     border[s].clear();
     if (area[target] < min_area_units2) queue.emplace(area[target], target);
   }
-  std::function<int(int)> find = [&](int s) { return parent[s] == s ? s : parent[s] = find(parent[s]); };
+  std::function<int(int)> find = [&](int s) {
+    return parent[s] == s ? s : parent[s] = find(parent[s]);
+  };
   std::vector<int> ids(n);
   for (int v = 0; v < n; ++v) ids[v] = find(cut.segment_of[v]);
   return ids;
@@ -478,7 +481,8 @@ void RangeOfMotionOptions::Check() const {
 std::vector<int> Dbscan(const std::vector<Eigen::Vector3d>& points, double eps, int min_points,
                         const std::vector<Eigen::Vector3d>& seeds, double seed_radius,
                         std::vector<uint8_t>* is_core) {
-  if (!(eps > 0) || !std::isfinite(eps)) throw InvalidInput("dbscan eps must be positive, got " + Num(eps));
+  if (!(eps > 0) || !std::isfinite(eps))
+    throw InvalidInput("dbscan eps must be positive, got " + Num(eps));
   if (min_points < 1) throw InvalidInput("dbscan min_points must be >= 1, got " + Num(min_points));
   const int n = static_cast<int>(points.size());
   const PointGrid grid(points, eps);
@@ -550,8 +554,7 @@ void CurveFitOptions::Check() const {
     throw InvalidInput("curve fit control_points must be >= 4, got " + Num(control_points));
   }
   if (!(smoothing_length > 0) || !std::isfinite(smoothing_length)) {
-    throw InvalidInput("curve fit smoothing_length must be positive, got " +
-                       Num(smoothing_length));
+    throw InvalidInput("curve fit smoothing_length must be positive, got " + Num(smoothing_length));
   }
 }
 
@@ -589,7 +592,8 @@ CurveFit FitCurve(const std::vector<Eigen::Vector3d>& points, const std::vector<
   const Eigen::Vector3d chord = to - from;
   for (int i = 0; i < n; ++i) {
     t[i] = chord.squaredNorm() > 0
-               ? std::clamp((points[i] - from).dot(chord) / chord.squaredNorm(), 0.0, 1.0) : 0.5;
+               ? std::clamp((points[i] - from).dot(chord) / chord.squaredNorm(), 0.0, 1.0)
+               : 0.5;
   }
   const int samples = kSamplesPerSpan * (m - 3) + 1;
   for (int round = 0; round < 5; ++round) {
@@ -618,8 +622,8 @@ CurveFit FitCurve(const std::vector<Eigen::Vector3d>& points, const std::vector<
     double wa, wb, wc;
     SecondDerivativeWeights(j, m, &wa, &wb, &wc);
     problem.AddResidualBlock(
-        new ceres::AutoDiffCostFunction<SecondDerivative, 3, 3, 3, 3>(new SecondDerivative(
-            sqrt_smooth * wa, sqrt_smooth * wb, sqrt_smooth * wc)),
+        new ceres::AutoDiffCostFunction<SecondDerivative, 3, 3, 3, 3>(
+            new SecondDerivative(sqrt_smooth * wa, sqrt_smooth * wb, sqrt_smooth * wc)),
         nullptr, p[j].data(), p[j + 1].data(), p[j + 2].data());
   }
   ceres::Solver::Options solver;
@@ -653,13 +657,11 @@ CurveFit FitCurve(const std::vector<Eigen::Vector3d>& points, const std::vector<
 
 // ---------------------------------------------------------------------------------------------
 
-RangeOfMotionResult RefineWithRangeOfMotion(const VertexAdjacency& adjacency,
-                                            const PositionsD& frame0,
-                                            const Eigen::VectorXd& vertex_areas,
-                                            const Segmentation& base,
-                                            const std::vector<float>& edge_frequency,
-                                            const std::vector<CharacteristicPoint>& characteristic,
-                                            double mm_per_unit, const RangeOfMotionOptions& options) {
+RangeOfMotionResult RefineWithRangeOfMotion(
+    const VertexAdjacency& adjacency, const PositionsD& frame0, const Eigen::VectorXd& vertex_areas,
+    const Segmentation& base, const std::vector<float>& edge_frequency,
+    const std::vector<CharacteristicPoint>& characteristic, double mm_per_unit,
+    const RangeOfMotionOptions& options) {
   options.Check();
   const int n = adjacency.num_vertices();
   if (!(mm_per_unit > 0) || !std::isfinite(mm_per_unit)) {
@@ -668,8 +670,10 @@ RangeOfMotionResult RefineWithRangeOfMotion(const VertexAdjacency& adjacency,
   if (frame0.rows() != n || vertex_areas.size() != n ||
       static_cast<int>(base.segment_of.size()) != n ||
       static_cast<int>(edge_frequency.size()) != n) {
-    throw InvalidInput("range of motion: positions, areas, base segments and edge frequencies "
-                       "must have one entry per vertex (" + Num(n) + ")");
+    throw InvalidInput(
+        "range of motion: positions, areas, base segments and edge frequencies "
+        "must have one entry per vertex (" +
+        Num(n) + ")");
   }
   for (size_t k = 0; k < characteristic.size(); ++k) {
     const int v = characteristic[k].vertex;
@@ -783,8 +787,8 @@ RangeOfMotionResult RefineWithRangeOfMotion(const VertexAdjacency& adjacency,
 
   // Cut the base segments along the paths, then fold slivers back.
   std::vector<uint8_t> piece_class;
-  const std::vector<int> pieces = CutAlongPaths(adjacency, frame0, base, result.on_path,
-                                                &piece_class);
+  const std::vector<int> pieces =
+      CutAlongPaths(adjacency, frame0, base, result.on_path, &piece_class);
   const Segmentation cut = SegmentationFromIds(adjacency, pieces, piece_class, vertex_areas);
   const double min_area = options.min_area_mm2 / (mm_per_unit * mm_per_unit);
   const std::vector<int> merged = MergeSmallSegments(adjacency, frame0, cut, base, min_area);

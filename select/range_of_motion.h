@@ -33,8 +33,11 @@ struct RangeOfMotionOptions {
   // Curve fitted through a cluster between its two anchors (see FitCurve): control points of the
   // clamped cubic B-spline (>= 4; the first and last are pinned to the anchors) and its
   // smoothing length in mm (> 0). Segment edges come from curvature over 3 mm patches and say
-  // nothing about bends finer than that; on the moving-crease case a 16 mm wide band (four
-  // moving edges) made the fit wander at 2-3 mm and held it within 0.6 mm from 4 to 6 mm.
+  // nothing about bends finer than that. Measured on the moving crease (docs/method.md): a
+  // 21 mm wide band of four moving edges pulls the curve into S-bends, the path 1.5-2 mm off
+  // at 3 mm and 0.5-1.05 mm at 5 mm. The price is a bias towards straight of ~0.6 kappa l^2
+  // near the ends of a bent curve (radius 10 mm: 0.24 mm at l = 2); the crease's centre line
+  // (radius ~40 mm) came out within 0.15 mm.
   int curve_control_points = 8;
   double curve_smoothing_mm = 5.0;
   // Mesh path: the cost of an edge is its length times 1 + path_distance_weight * (the distance
@@ -48,37 +51,35 @@ struct RangeOfMotionOptions {
 };
 
 struct RangeOfMotionCurve {
-  int from_point = -1, to_point = -1;     // indices into the characteristic points, -1 for an
-                                          // end taken from the cluster's extreme members
-  int from_vertex = -1, to_vertex = -1;   // the anchor vertices the path joins
+  int from_point = -1, to_point = -1;    // indices into the characteristic points, -1 for an
+                                         // end taken from the cluster's extreme members
+  int from_vertex = -1, to_vertex = -1;  // the anchor vertices the path joins
   int cluster = -1;
   std::vector<Eigen::Vector3d> control_points;  // the B-spline's, mesh units
-  std::vector<Eigen::Vector3d> samples;   // the fitted curve, sampled, mesh units
-  std::vector<int> path;                  // mesh vertices of the snapped path, from -> to
-                                          // (empty when the anchors are not connected)
-  double rms_fit_mm = 0;                  // RMS distance of the cluster points to the curve
-  double max_path_distance_mm = 0;        // largest distance of a path vertex to the curve
+  std::vector<Eigen::Vector3d> samples;         // the fitted curve, sampled, mesh units
+  std::vector<int> path;                        // mesh vertices of the snapped path, from -> to
+                                                // (empty when the anchors are not connected)
+  double rms_fit_mm = 0;                        // RMS distance of the cluster points to the curve
+  double max_path_distance_mm = 0;              // largest distance of a path vertex to the curve
 };
 
 struct RangeOfMotionResult {
-  std::vector<int> cluster;               // #V DBSCAN cluster id, -1 for none
-  int num_clusters = 0;                   // anchored clusters first (in characteristic order)
+  std::vector<int> cluster;  // #V DBSCAN cluster id, -1 for none
+  int num_clusters = 0;      // those seeded from characteristic points first, in their order
   std::vector<RangeOfMotionCurve> curves;
-  std::vector<uint8_t> on_path;           // #V 1 on a snapped path
-  Segmentation segments;                  // the base segments cut along the paths
+  std::vector<uint8_t> on_path;  // #V 1 on a snapped path
+  Segmentation segments;         // the base segments cut along the paths
 };
 
 // `frame0` and `vertex_areas` are the first frame's positions and barycentric areas (mesh
 // units); `edge_frequency` is SequenceAnalysis::edge_frequency. Throws InvalidInput (bad
 // options, sizes that differ from the vertex count, a characteristic point outside the mesh,
 // a non-positive scale).
-RangeOfMotionResult RefineWithRangeOfMotion(const VertexAdjacency& adjacency,
-                                            const PositionsD& frame0,
-                                            const Eigen::VectorXd& vertex_areas,
-                                            const Segmentation& base,
-                                            const std::vector<float>& edge_frequency,
-                                            const std::vector<CharacteristicPoint>& characteristic,
-                                            double mm_per_unit, const RangeOfMotionOptions& options);
+RangeOfMotionResult RefineWithRangeOfMotion(
+    const VertexAdjacency& adjacency, const PositionsD& frame0, const Eigen::VectorXd& vertex_areas,
+    const Segmentation& base, const std::vector<float>& edge_frequency,
+    const std::vector<CharacteristicPoint>& characteristic, double mm_per_unit,
+    const RangeOfMotionOptions& options);
 
 // DBSCAN (Ester et al. 1996) over `points` with radius `eps` and `min_points` (the point itself
 // included). Clusters are grown first from the not yet clustered core point nearest each seed

@@ -236,7 +236,7 @@ TEST(RangeOfMotionCrease, ClustersWithoutCharacteristicPoints) {
 
 TEST(RangeOfMotionCrease, AFarCharacteristicPointNeitherSeedsNorAnchors) {
   const Scene& s = SharedScene();
-  // The sheet's corner is ~12 mm from the band: beyond anchor_distance_mm (3 mm).
+  // The sheet's corner is ~11 mm from the band: beyond anchor_distance_mm (3 mm).
   const std::vector<CharacteristicPoint> points{{0, "corner"}, s.ends[0], s.ends[1]};
   const RangeOfMotionResult r = Refine(s, points);
   ASSERT_EQ(r.curves.size(), 1u);
@@ -364,8 +364,7 @@ TEST(FitCurve, RecoversANoisySineToTheNoiseLevel) {
   std::normal_distribution<double> noise(0.0, 0.05);
   std::vector<Eigen::Vector3d> points;
   for (int k = 0; k <= 400; ++k) {
-    points.push_back(truth(20.0 * k / 400.0) +
-                     Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+    points.push_back(truth(20.0 * k / 400.0) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
   }
   CurveFitOptions options;
   options.control_points = 10;
@@ -393,7 +392,8 @@ TEST(FitCurve, SmoothingLengthFiltersShortWavelengths) {
   options.smoothing_length = 3.0;
   const CurveFit smooth = FitCurve(points, {}, {0, 0, 0}, {30, 0, 0}, options);
   double worst = 0;
-  for (const Eigen::Vector3d& p : smooth.curve.Sample(300)) worst = std::max(worst, std::abs(p.y()));
+  for (const Eigen::Vector3d& p : smooth.curve.Sample(300))
+    worst = std::max(worst, std::abs(p.y()));
   EXPECT_LT(worst, 0.1);
   EXPECT_NEAR(smooth.rms, 0.5 / std::sqrt(2.0), 0.05);  // the ripple's own RMS
 }
@@ -459,8 +459,7 @@ TEST(RangeOfMotionErrors, BadInputs) {
                                        s.analysis.base, short_frequency, s.ends, 1.0, {}),
                InvalidInput);
   EXPECT_THROW(RefineWithRangeOfMotion(s.adjacency, s.frame0, s.analysis.vertex_areas,
-                                       s.analysis.base, s.analysis.edge_frequency, s.ends, 0.0,
-                                       {}),
+                                       s.analysis.base, s.analysis.edge_frequency, s.ends, 0.0, {}),
                InvalidInput);
 }
 

@@ -1,8 +1,9 @@
 // A constructed moving crease: the test case of the paper's section "Significance of range of
-// motion". A flat sheet in millimetres carries a valley z = -depth * exp(-((x - c(y, t)) / width)^2)
-// whose centre line c(y, t) = c(t) + bow * (1 - (y / half)^2) is bowed (so that the straight chord
-// between the crease's ends is not the answer) and slides across the sheet over the frames
-// (so that each frame's segment edges sit somewhere else and blur into a band over the sequence).
+// motion". A flat sheet in millimetres carries a valley z = -depth * exp(-((x - c(y, t)) /
+// width)^2) whose centre line c(y, t) = c(t) + bow * (1 - (y / half)^2) is bowed (so that the
+// straight chord between the crease's ends is not the answer) and slides across the sheet over the
+// frames (so that each frame's segment edges sit somewhere else and blur into a band over the
+// sequence).
 #pragma once
 
 #include <cstdint>
