@@ -345,7 +345,10 @@ bool FitPolynomialsN(const FitWorkspace& ws, int count, const Eigen::Vector2d& c
   }
   Eigen::LDLT<Eigen::Matrix<double, N, N>> ldlt(full);
   Eigen::Matrix<double, N, D> solution;
-  if (ldlt.info() == Eigen::Success && ldlt.rcond() > 1e-12) {
+  // Well posed when every pivot is positive and not negligible against the largest (cheaper
+  // than LDLT::rcond, which needs several extra solves and took a third of the fit's time).
+  const auto pivots = ldlt.vectorD();
+  if (ldlt.info() == Eigen::Success && pivots.minCoeff() > 1e-12 * pivots.maxCoeff()) {
     solution = ldlt.solve(rhs);
   } else {
     // Nearly singular (points almost on a line): a small ridge keeps the answer finite.
