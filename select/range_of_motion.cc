@@ -468,6 +468,7 @@ void RangeOfMotionOptions::Check() const {
   if (!(path_distance_weight >= 0) || !std::isfinite(path_distance_weight)) {
     fail("path_distance_weight", ">= 0", path_distance_weight);
   }
+  if (!(max_curve_rms_mm > 0)) fail("max_curve_rms_mm", "> 0", max_curve_rms_mm);
   if (!(min_area_mm2 >= 0) || !std::isfinite(min_area_mm2)) {
     fail("min_area_mm2", ">= 0", min_area_mm2);
   }
@@ -771,6 +772,16 @@ RangeOfMotionResult RefineWithRangeOfMotion(
     curve.control_points = fit.curve.control_points;
     curve.samples = fit.curve.Sample(kSamplesPerSpan * (options.curve_control_points - 3) + 1);
     curve.rms_fit_mm = fit.rms * mm_per_unit;
+    // A cluster that a curve cannot follow (a network of edges spanning the face, not one
+    // blurred boundary) would cut along an arbitrary path: keep the curve for the report, cut
+    // nothing with it.
+    if (curve.rms_fit_mm > options.max_curve_rms_mm) {
+      curve.rejected = true;
+      LogVerbose("range of motion: cluster " + Num(c) + " is not curve-like (RMS fit " +
+                 std::to_string(curve.rms_fit_mm) + " mm); it cuts nothing");
+      result.curves.push_back(std::move(curve));
+      continue;
+    }
     curve.path = SnapPath(adjacency, frame0, curve.samples, eps, options.path_distance_weight,
                           curve.from_vertex, curve.to_vertex);
     if (curve.path.empty()) {

@@ -43,6 +43,10 @@ struct RangeOfMotionOptions {
   // Mesh path: the cost of an edge is its length times 1 + path_distance_weight * (the distance
   // of its midpoint to the curve / dbscan_eps_mm)^2.
   double path_distance_weight = 10.0;
+  // A curve whose RMS distance to its cluster's points exceeds this (mm) does not describe one
+  // boundary (on the face-like demo a cluster spanning the face fitted at 25 mm RMS, the moving
+  // crease's band at 1.8 mm) and cuts nothing.
+  double max_curve_rms_mm = 4.0;
   // Segments that cutting leaves smaller than this (mm^2) merge back into a neighbour (the
   // longest shared border, preferring pieces of the same base segment). Default: the
   // segmentation's limit, one 3 mm curvature patch.
@@ -61,6 +65,7 @@ struct RangeOfMotionCurve {
                                                 // (empty when the anchors are not connected)
   double rms_fit_mm = 0;                        // RMS distance of the cluster points to the curve
   double max_path_distance_mm = 0;              // largest distance of a path vertex to the curve
+  bool rejected = false;                        // not curve-like (max_curve_rms_mm): no path
 };
 
 struct RangeOfMotionResult {

@@ -222,6 +222,13 @@ SelectResult RunSelectJob(const SelectJob& job) {
                             {"segments", r.segments.num_segments()},
                             {"segments_per_frame", r.analysis.frame_segments},
                             {"range_of_motion_curves", r.range_of_motion.curves.size()}};
+  report["range_of_motion_curves"] = nlohmann::json::array();
+  for (const auto& c : r.range_of_motion.curves) {
+    report["range_of_motion_curves"].push_back(
+        {{"cluster", c.cluster}, {"from_point", c.from_point}, {"to_point", c.to_point},
+         {"path_vertices", c.path.size()}, {"rms_fit_mm", c.rms_fit_mm},
+         {"max_path_distance_mm", c.max_path_distance_mm}, {"rejected", c.rejected}});
+  }
   report["coverage"] = {{"radius_mm", r.coverage_radius_mm}, {"bound_mm", r.coverage_bound_mm}};
   report["timings_s"] = {{"read", r.seconds_read}, {"analysis", r.seconds_analysis},
                          {"refine", r.seconds_refine}, {"select", r.seconds_select},
@@ -240,8 +247,10 @@ std::string SelectResult::ToText() const {
   out << "segments        " << analysis.base.raw_regions << " raw regions -> "
       << analysis.base.num_segments() << " after merging";
   if (refined) {
-    out << " -> " << segments.num_segments() << " after range-of-motion refinement ("
-        << range_of_motion.curves.size() << " curves)";
+    int cutting = 0;
+    for (const auto& c : range_of_motion.curves) cutting += !c.rejected && !c.path.empty();
+    out << " -> " << segments.num_segments() << " after range-of-motion refinement (" << cutting
+        << " of " << range_of_motion.curves.size() << " curves cut)";
   }
   out << "\n";
   out << "points          " << selection.points.size() << ": " << counts[0] << " landmarks, "
