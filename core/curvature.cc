@@ -200,6 +200,14 @@ CurvatureNeighbourhoods BuildCurvatureNeighbourhoods(const Mesh& topology,
       // Rings beyond the bound test: decide exactly with Dijkstra inside the candidate N-ring.
       for (int ring = rings + 1; ring <= available && !bounds_ok; ++ring) {
         const int count = ws.ring_starts[ring + 1];
+        // A path is never shorter than the straight line: a ring with a vertex farther than the
+        // limit in a straight line fails without a search (most rejections on face meshes).
+        bool euclidean_ok = true;
+        const Eigen::RowVector3d centre = positions.row(v);
+        for (int i = ws.ring_starts[ring]; i < count && euclidean_ok; ++i) {
+          euclidean_ok = (positions.row(ws.vertices[i]) - centre).squaredNorm() <= limit * limit;
+        }
+        if (!euclidean_ok) break;
         PatchDijkstra(adjacency, positions, count, ws);
         bool all_within = true;
         for (int i = 0; i < count && all_within; ++i) all_within = ws.exact[i] <= limit;
