@@ -20,6 +20,9 @@
 namespace facecap {
 namespace {
 
+constexpr size_t kMaxFitPoints = 2000;
+
+
 constexpr double kInf = std::numeric_limits<double>::infinity();
 // Samples per B-spline span for distances to the curve: the chord of a span's sixteenth
 // deviates from a cubic by far less than a mesh edge.
@@ -754,7 +757,11 @@ RangeOfMotionResult RefineWithRangeOfMotion(
 
     std::vector<Eigen::Vector3d> cluster_points;
     std::vector<double> weights;
-    for (const int v : members[c]) {
+    // A curve of a few control points needs a few thousand points at most; larger clusters are
+    // thinned by a fixed stride (deterministic), which keeps the fit's cost bounded.
+    const size_t stride = std::max<size_t>(1, members[c].size() / kMaxFitPoints + 1);
+    for (size_t k = 0; k < members[c].size(); k += stride) {
+      const int v = members[c][k];
       cluster_points.push_back(position(v));
       // A vertex on an edge in more frames pulls harder: the weighted fit is the least-squares
       // curve to the edges of all frames pooled.
