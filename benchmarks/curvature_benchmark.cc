@@ -134,7 +134,7 @@ Accuracy Measure(const Eigen::VectorXf& h, const Eigen::VectorXf& k, const Curva
     truth2 += truth.H[v] * truth.H[v];
     if (std::abs(truth.K[v]) < zero_k) continue;
     ++signed_count;
-    right += (k[v] > 0) == (truth.K[v] > 0) && k[v] != 0;
+    right += ((k[v] > 0) == (truth.K[v] > 0)) && k[v] != 0;  // an estimate of 0 has no sign
   }
   Accuracy accuracy;
   accuracy.rel_rms_h = std::sqrt(error2 / truth2);
