@@ -1,9 +1,24 @@
+# OpenCV stays out of capture's headers: camera rig IO (FileStorage) and the ChArUco board only.
+find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d aruco)
+
 add_library(facecap_capture
+  appearance.cc
+  camera_rig.cc
   canonical_face.cc
+  charuco_board.cc
+  expressions.cc
+  rig_renderer.cc
 )
 target_include_directories(facecap_capture PUBLIC ${PROJECT_SOURCE_DIR})
 # Where to look for node_modules/@mediapipe/face_mesh (installed by scripts/setup.sh).
 target_compile_definitions(facecap_capture PRIVATE FACECAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(facecap_capture
   PUBLIC facecap_core
-  PRIVATE OpenMeshTools TBB::tbb facecap_warnings)
+  PRIVATE OpenMeshTools TBB::tbb yaml-cpp ${OpenCV_LIBS} facecap_warnings)
+target_include_directories(facecap_capture SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+
+# OpenCV for code outside this folder that checks capture against OpenCV (tests comparing with
+# cv::projectPoints, ChArUco detection): find_package's imported targets are directory-scoped.
+add_library(facecap_opencv INTERFACE)
+target_link_libraries(facecap_opencv INTERFACE ${OpenCV_LIBS})
+target_include_directories(facecap_opencv SYSTEM INTERFACE ${OpenCV_INCLUDE_DIRS})

@@ -1,0 +1,118 @@
+// Appearance of the synthetic capture rig's face: an albedo texture in the face's UV space (skin
+// tone, brows, lips, eyes painted on the closed-lid surfaces, and a make-up speckle that stereo
+// can match), fixed studio lights with Lambert shading, and the camera sensor (exposure gain and
+// Gaussian noise).
+//
+// Colours: textures and output images are 8-bit sRGB; shading is done in linear light (albedo
+// decoded from sRGB, multiplied by the irradiance and the exposure, encoded back to sRGB), as a
+// camera with an sRGB tone curve would record it.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+#include "capture/canonical_face.h"
+#include "core/image.h"
+
+namespace facecap {
+
+struct FaceTextureOptions {
+  // The texture is size x size texels over UV [0, 1]^2 (about 9 texels per mm on the canonical
+  // face at 2048).
+  int size = 2048;
+  // Base skin tone (sRGB) and the relative amplitude of its smooth variation over the face
+  // (blotches, redder cheeks and nose), wavelengths 15 to 60 mm.
+  Rgb skin = {222, 170, 138};
+  double tone_variation = 0.08;
+  // Make-up speckle (Section "Appearance" of issue 4: stereo needs texture to match): random
+  // round dots on the skin, diameters uniform in [min, max] mm measured on the surface, each
+  // darkening the skin by a factor uniform in [darkness_min, darkness_max], placed with a density
+  // such that their areas add up to `speckle_coverage` of the skin (overlaps make the covered
+  // fraction somewhat smaller). None on the eyes, half strength on the lips.
+  double speckle_diameter_min_mm = 0.5;
+  double speckle_diameter_max_mm = 1.5;
+  double speckle_coverage = 0.35;
+  double speckle_darkness_min = 0.35;
+  double speckle_darkness_max = 0.8;
+  // Pores: much smaller, fainter dots (seen only by high-resolution cameras).
+  double pore_diameter_mm = 0.25;
+  double pores_per_mm2 = 1.5;
+  double pore_darkness = 0.12;
+  // Seed of every random choice: the same options give the identical texture.
+  uint32_t seed = 1;
+
+  // Throws InvalidInput naming the field and the bad value.
+  void Check() const;
+};
+
+// Paints the albedo texture of the canonical face in its UV space (MediaPipe's texture layout:
+// u grows towards the face's left, v downwards; a frontal photograph of the face, as the viewer
+// sees it). Regions come from canonical landmark contours (brows, lip contours, eye lid
+// contours), sizes in millimetres from the canonical mesh (the local map from the surface to
+// UV): the irises are 11.6 mm across, the pupils 4 mm. Texels outside the face are skin.
+// Deterministic. Takes about 0.8 s at 2048 (2 cores). Throws InvalidInput for invalid options or a
+// mesh that is not the canonical face (468 vertices with UVs).
+Image MakeFaceTexture(const CanonicalFace& face, const FaceTextureOptions& options = {});
+
+// A light infinitely far away (a studio light, fixed in the world frame).
+struct DirectionalLight {
+  // Direction from the surface towards the light, world frame (normalised where used).
+  Eigen::Vector3d direction_to_light = Eigen::Vector3d(0.0, 0.0, 1.0);
+  // Irradiance on a surface facing the light, linear RGB (1 = a white surface of albedo 1
+  // renders at full scale).
+  Eigen::Vector3d irradiance = Eigen::Vector3d(1.0, 1.0, 1.0);
+};
+
+struct Lighting {
+  // The default: a warm key light from the viewer's upper right, a cooler fill from the left and
+  // a weak bounce from below; with the ambient term a surface facing the cameras receives about
+  // 0.95.
+  std::vector<DirectionalLight> lights = {
+      {Eigen::Vector3d(0.5, 0.6, 1.0), Eigen::Vector3d(0.66, 0.64, 0.60)},
+      {Eigen::Vector3d(-0.8, 0.1, 0.8), Eigen::Vector3d(0.27, 0.29, 0.31)},
+      {Eigen::Vector3d(0.0, -0.7, 0.7), Eigen::Vector3d(0.12, 0.11, 0.10)},
+  };
+  // Irradiance reaching every surface regardless of its orientation, linear RGB.
+  Eigen::Vector3d ambient = Eigen::Vector3d(0.17, 0.17, 0.18);
+
+  // Throws InvalidInput for a non-finite or negative irradiance or a zero direction.
+  void Check() const;
+  // Lambert shading: ambient + sum over lights of irradiance * max(0, n . l), for a unit
+  // normal in the world frame.
+  Eigen::Vector3d Irradiance(const Eigen::Vector3d& normal) const;
+};
+
+// The camera sensor: exposure and noise applied to each rendered image.
+struct SensorOptions {
+  // Gain on linear light before the tone curve (1 = as lit; 2 = one stop brighter).
+  double exposure = 1.0;
+  // Standard deviation of additive Gaussian noise in grey levels (of 255) after the tone curve,
+  // independent per pixel and channel; 0 = none.
+  double noise_sigma = 0.0;
+  // Seed of the noise; give every camera and frame its own (e.g. NoiseSeed).
+  uint64_t noise_seed = 0;
+
+  // Throws InvalidInput for a gain that is not positive and finite or a negative sigma.
+  void Check() const;
+};
+
+// A noise seed for one camera and frame of a session seed, so that frames differ.
+uint64_t NoiseSeed(uint32_t session_seed, int camera, int frame);
+
+// Per-camera exposure gains, as unequal cameras in a real rig have: 2^e with e uniform in
+// [-max_stops, max_stops], deterministic in the seed. Throws InvalidInput for a negative count or
+// max_stops outside [0, 3].
+std::vector<double> MakeExposureGains(int camera_count, double max_stops = 0.25, uint32_t seed = 1);
+
+// Adds the sensor noise of `sigma` grey levels to every channel of `image` (rounded, clamped to
+// 0..255), deterministic in the seed and independent of threading. The normal deviates come from
+// a table of 4096 equal-probability bins (variance 0.9997, tails cut at 3.7 sigma). Throws
+// InvalidInput for a negative sigma.
+void AddSensorNoise(Image& image, double sigma, uint64_t seed);
+
+// sRGB <-> linear light, per channel in [0, 1].
+double SrgbToLinear(double srgb);
+double LinearToSrgb(double linear);
+
+}  // namespace facecap

@@ -1,0 +1,383 @@
+#include "capture/camera_rig.h"
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <opencv2/core.hpp>
+#include <random>
+#include <set>
+#include <sstream>
+
+#include "core/error.h"
+#include "core/files.h"
+
+namespace facecap {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kPi = 3.14159265358979323846;
+constexpr int kMaxImageSide = 16384;
+
+std::string Num(double value) {
+  std::ostringstream out;
+  out.precision(10);
+  out << value;
+  return out.str();
+}
+
+// Uniform double in [0, 1) from a Mersenne twister, spelled out (std::uniform_real_distribution
+// differs between standard libraries; this does not).
+double Uniform01(std::mt19937& random) {
+  const uint64_t high = random() >> 5;
+  const uint64_t low = random() >> 6;
+  return static_cast<double>((high << 26) | low) / 9007199254740992.0;
+}
+// Uniform in [-limit, limit].
+double Symmetric(std::mt19937& random, double limit) {
+  return (2.0 * Uniform01(random) - 1.0) * limit;
+}
+
+// Distorted normalised coordinates of undistorted normalised (x, y), and optionally the 2 x 2
+// Jacobian.
+Eigen::Vector2d Distort(const Eigen::Matrix<double, 5, 1>& d, const Eigen::Vector2d& xy,
+                        Eigen::Matrix2d* jacobian = nullptr) {
+  const double k1 = d[0], k2 = d[1], p1 = d[2], p2 = d[3], k3 = d[4];
+  const double x = xy.x(), y = xy.y();
+  const double r2 = x * x + y * y;
+  const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
+  const Eigen::Vector2d out(x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x),
+                            y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y);
+  if (jacobian) {
+    const double dradial = k1 + r2 * (2.0 * k2 + 3.0 * k3 * r2);  // d radial / d r^2
+    (*jacobian)(0, 0) = radial + 2.0 * x * x * dradial + 2.0 * p1 * y + 6.0 * p2 * x;
+    (*jacobian)(0, 1) = 2.0 * x * y * dradial + 2.0 * p1 * x + 2.0 * p2 * y;
+    (*jacobian)(1, 0) = (*jacobian)(0, 1);
+    (*jacobian)(1, 1) = radial + 2.0 * y * y * dradial + 6.0 * p1 * y + 2.0 * p2 * x;
+  }
+  return out;
+}
+
+// Reads a matrix under `key` of `node` with one of the accepted shapes (rows x cols), as doubles.
+Eigen::MatrixXd ReadMatrix(const cv::FileNode& node, const std::string& key,
+                           const std::vector<std::pair<int, int>>& shapes,
+                           const std::string& where) {
+  const cv::FileNode entry = node[key];
+  if (entry.empty()) throw InvalidInput(where + ": key " + key + " is missing");
+  cv::Mat mat;
+  try {
+    entry >> mat;
+  } catch (const cv::Exception& e) {
+    throw InvalidInput(where + ": key " + key + " is not an OpenCV matrix (" + e.msg + ")");
+  }
+  if (mat.empty()) throw InvalidInput(where + ": key " + key + " is not an OpenCV matrix");
+  bool shape_ok = false;
+  std::string expected;
+  for (const auto& [rows, cols] : shapes) {
+    shape_ok = shape_ok || (mat.rows == rows && mat.cols == cols);
+    expected +=
+        (expected.empty() ? "" : " or ") + std::to_string(rows) + "x" + std::to_string(cols);
+  }
+  if (!shape_ok || mat.channels() != 1) {
+    throw InvalidInput(where + ": key " + key + " must be a " + expected + " matrix, got " +
+                       std::to_string(mat.rows) + "x" + std::to_string(mat.cols) +
+                       (mat.channels() != 1 ? " with several channels" : ""));
+  }
+  cv::Mat as_double;
+  mat.convertTo(as_double, CV_64F);
+  Eigen::MatrixXd out(as_double.rows, as_double.cols);
+  for (int r = 0; r < as_double.rows; ++r) {
+    for (int c = 0; c < as_double.cols; ++c) out(r, c) = as_double.at<double>(r, c);
+  }
+  return out;
+}
+
+int ReadInt(const cv::FileNode& node, const std::string& key, const std::string& where) {
+  const cv::FileNode entry = node[key];
+  if (entry.empty()) throw InvalidInput(where + ": key " + key + " is missing");
+  if (!entry.isInt()) throw InvalidInput(where + ": key " + key + " must be an integer");
+  return static_cast<int>(entry);
+}
+
+std::string ReadString(const cv::FileNode& node, const std::string& key, const std::string& where) {
+  const cv::FileNode entry = node[key];
+  if (entry.empty()) throw InvalidInput(where + ": key " + key + " is missing");
+  if (!entry.isString()) throw InvalidInput(where + ": key " + key + " must be a string");
+  return static_cast<std::string>(entry);
+}
+
+template <typename Derived>
+cv::Mat ToMat(const Eigen::MatrixBase<Derived>& m) {
+  cv::Mat out(static_cast<int>(m.rows()), static_cast<int>(m.cols()), CV_64F);
+  for (int r = 0; r < out.rows; ++r) {
+    for (int c = 0; c < out.cols; ++c) out.at<double>(r, c) = m(r, c);
+  }
+  return out;
+}
+
+// cam_from_world rotation of a camera at `center` whose optical axis points along `forward`,
+// with the image's down direction as close as possible to the world's -y.
+Eigen::Matrix3d LookRotation(const Eigen::Vector3d& forward) {
+  const Eigen::Vector3d z = forward.normalized();
+  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitY()).normalized();
+  const Eigen::Vector3d y = z.cross(x);
+  Eigen::Matrix3d R;
+  R.row(0) = x.transpose();
+  R.row(1) = y.transpose();
+  R.row(2) = z.transpose();
+  return R;
+}
+
+}  // namespace
+
+Eigen::Vector2d Camera::NormalizedToPixel(const Eigen::Vector2d& normalized) const {
+  const Eigen::Vector2d d = Distort(distortion, normalized);
+  return Eigen::Vector2d(K(0, 0) * d.x() + K(0, 2), K(1, 1) * d.y() + K(1, 2));
+}
+
+Eigen::Vector2d Camera::Project(const Eigen::Vector3d& point_in_world) const {
+  const Eigen::Vector3d p = PointInCamera(point_in_world);
+  if (!(p.z() > 0.0)) return Eigen::Vector2d(kNaN, kNaN);
+  return NormalizedToPixel(Eigen::Vector2d(p.x() / p.z(), p.y() / p.z()));
+}
+
+Eigen::Vector2d Camera::PixelToNormalized(const Eigen::Vector2d& pixel) const {
+  // The distorted normalised coordinates are the natural first guess.
+  return PixelToNormalized(
+      pixel, Eigen::Vector2d((pixel.x() - K(0, 2)) / K(0, 0), (pixel.y() - K(1, 2)) / K(1, 1)));
+}
+
+Eigen::Vector2d Camera::PixelToNormalized(const Eigen::Vector2d& pixel,
+                                          const Eigen::Vector2d& initial_guess) const {
+  const Eigen::Vector2d target((pixel.x() - K(0, 2)) / K(0, 0), (pixel.y() - K(1, 2)) / K(1, 1));
+  Eigen::Vector2d xy = initial_guess.allFinite() ? initial_guess : target;
+  for (int iteration = 0; iteration < 50; ++iteration) {
+    Eigen::Matrix2d jacobian;
+    const Eigen::Vector2d residual = Distort(distortion, xy, &jacobian) - target;
+    const double det = jacobian.determinant();
+    if (!(det > 1e-9)) break;  // folded or degenerate: no unique inverse here
+    const Eigen::Vector2d step = jacobian.inverse() * residual;
+    xy -= step;
+    if (!xy.allFinite()) break;
+    if (step.norm() < 1e-14 * (1.0 + xy.norm())) {
+      if ((Distort(distortion, xy) - target).norm() < 1e-10) return xy;
+      break;
+    }
+  }
+  if ((Distort(distortion, xy) - target).norm() < 1e-10) return xy;
+  return Eigen::Vector2d(kNaN, kNaN);
+}
+
+void Camera::Check() const {
+  const std::string where = "camera " + (name.empty() ? std::string("(unnamed)") : name) + ": ";
+  if (name.empty()) throw InvalidInput("camera name must not be empty");
+  if (width < 1 || height < 1 || width > kMaxImageSide || height > kMaxImageSide) {
+    throw InvalidInput(where + "image size must be within 1.." + std::to_string(kMaxImageSide) +
+                       ", got " + std::to_string(width) + "x" + std::to_string(height));
+  }
+  if (!K.allFinite() || !(K(0, 0) > 0.0) || !(K(1, 1) > 0.0) || K(0, 1) != 0.0 || K(1, 0) != 0.0 ||
+      K(2, 0) != 0.0 || K(2, 1) != 0.0 || K(2, 2) != 1.0) {
+    std::ostringstream k;
+    k << K.format(Eigen::IOFormat(10, Eigen::DontAlignCols, " ", "; ", "", "", "[", "]"));
+    throw InvalidInput(where + "K must be [fx 0 cx; 0 fy cy; 0 0 1] with fx, fy > 0, got " +
+                       k.str());
+  }
+  if (!distortion.allFinite()) throw InvalidInput(where + "distortion is not finite");
+  if (!t.allFinite()) throw InvalidInput(where + "t is not finite");
+  if (!R.allFinite() || (R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
+      R.determinant() < 0.0) {
+    throw InvalidInput(where + "R is not a rotation (orthonormal with determinant +1)");
+  }
+}
+
+void CameraRig::Check() const {
+  std::set<std::string> names;
+  for (const Camera& camera : cameras) {
+    camera.Check();
+    if (!names.insert(camera.name).second) {
+      throw InvalidInput("camera name " + camera.name + " appears twice in the rig");
+    }
+  }
+}
+
+void WriteRigYaml(const std::string& path, const CameraRig& rig) {
+  rig.Check();
+  std::string text;
+  {
+    cv::FileStorage fs(
+        ".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+    fs << "length_unit"
+       << "mm";
+    fs << "camera_count" << static_cast<int>(rig.cameras.size());
+    fs << "cameras"
+       << "[";
+    for (const Camera& camera : rig.cameras) {
+      fs << "{";
+      fs << "name" << camera.name;
+      fs << "image_width" << camera.width;
+      fs << "image_height" << camera.height;
+      fs << "K" << ToMat(camera.K);
+      fs << "distortion" << ToMat(camera.distortion.transpose());
+      fs << "R" << ToMat(camera.R);
+      fs << "t" << ToMat(camera.t);
+      fs << "}";
+    }
+    fs << "]";
+    text = fs.releaseAndGetString();
+  }
+  WriteAtomically(path, [&](const std::string& tmp) {
+    std::ofstream out(tmp, std::ios::binary);
+    if (!out) throw IoError("cannot write " + tmp);
+    out << text;
+    out.close();
+    if (!out) throw IoError("cannot write " + tmp);
+  });
+}
+
+CameraRig ReadRigYaml(const std::string& path) {
+  {
+    std::ifstream probe(path);
+    if (!probe) throw IoError("cannot open rig file " + path);
+  }
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_YAML)) {
+      throw IoError("cannot open rig file " + path);
+    }
+  } catch (const cv::Exception& e) {
+    throw InvalidInput(path + " is not OpenCV FileStorage YAML: " + e.msg);
+  }
+  CameraRig rig;
+  try {
+    const cv::FileNode root = fs.root();
+    const cv::FileNode unit = root["length_unit"];
+    if (!unit.empty() && (!unit.isString() || static_cast<std::string>(unit) != "mm")) {
+      throw InvalidInput(path + ": length_unit must be mm");
+    }
+    const int count = ReadInt(root, "camera_count", path);
+    const cv::FileNode cameras = root["cameras"];
+    if (cameras.empty() || !cameras.isSeq()) {
+      throw InvalidInput(path + ": key cameras is missing or not a sequence");
+    }
+    if (static_cast<int>(cameras.size()) != count) {
+      throw InvalidInput(path + ": camera_count is " + std::to_string(count) + " but " +
+                         std::to_string(cameras.size()) + " cameras are listed");
+    }
+    int index = 0;
+    for (const cv::FileNode node : cameras) {
+      std::string where = path + ": camera " + std::to_string(index);
+      if (!node.isMap()) throw InvalidInput(where + " is not a map");
+      Camera camera;
+      camera.name = ReadString(node, "name", where);
+      where += " (" + camera.name + ")";
+      camera.width = ReadInt(node, "image_width", where);
+      camera.height = ReadInt(node, "image_height", where);
+      camera.K = ReadMatrix(node, "K", {{3, 3}}, where);
+      const Eigen::MatrixXd d = ReadMatrix(node, "distortion", {{1, 5}, {5, 1}}, where);
+      for (int i = 0; i < 5; ++i)
+        camera.distortion[i] = d(d.rows() == 1 ? 0 : i, d.rows() == 1 ? i : 0);
+      camera.R = ReadMatrix(node, "R", {{3, 3}}, where);
+      const Eigen::MatrixXd t = ReadMatrix(node, "t", {{3, 1}, {1, 3}}, where);
+      for (int i = 0; i < 3; ++i) camera.t[i] = t(t.rows() == 1 ? 0 : i, t.rows() == 1 ? i : 0);
+      try {
+        camera.Check();
+      } catch (const InvalidInput& e) {
+        throw InvalidInput(path + ": " + e.what());
+      }
+      rig.cameras.push_back(camera);
+      ++index;
+    }
+    rig.Check();
+  } catch (const cv::Exception& e) {
+    throw InvalidInput(path + ": " + e.msg);
+  }
+  return rig;
+}
+
+void ArcRigOptions::Check() const {
+  auto fail = [](const std::string& what) { throw InvalidInput("arc rig option " + what); };
+  if (camera_count < 1 || camera_count > 16) {
+    fail("camera_count must be in 1..16, got " + std::to_string(camera_count));
+  }
+  if (width < 32 || height < 32 || width > 4096 || height > 4096) {
+    fail("width/height must be in 32..4096, got " + std::to_string(width) + "x" +
+         std::to_string(height));
+  }
+  if (!target_in_world.allFinite()) fail("target_in_world must be finite");
+  auto positive = [&](const char* field, double value) {
+    if (!(value > 0.0) || !std::isfinite(value)) {
+      fail(std::string(field) + " must be positive and finite, got " + Num(value));
+    }
+  };
+  auto in_range = [&](const char* field, double value, double lo, double hi) {
+    if (!(value >= lo && value <= hi)) {
+      fail(std::string(field) + " must be in [" + Num(lo) + ", " + Num(hi) + "], got " +
+           Num(value));
+    }
+  };
+  positive("distance_mm", distance_mm);
+  positive("face_height_mm", face_height_mm);
+  in_range("face_fill", face_fill, 0.05, 2.0);
+  in_range("arc_degrees", arc_degrees, 0.0, 180.0);
+  in_range("elevation_degrees", elevation_degrees, -60.0, 60.0);
+  in_range("focal_jitter", focal_jitter, 0.0, 0.2);
+  in_range("principal_point_jitter", principal_point_jitter, 0.0, 0.2);
+  in_range("k1_max", k1_max, 0.0, 0.5);
+  in_range("k2_max", k2_max, 0.0, 0.5);
+  in_range("tangential_max", tangential_max, 0.0, 0.05);
+  in_range("aim_jitter_degrees", aim_jitter_degrees, 0.0, 10.0);
+  in_range("roll_jitter_degrees", roll_jitter_degrees, 0.0, 45.0);
+}
+
+CameraRig MakeArcRig(const ArcRigOptions& options) {
+  options.Check();
+  std::mt19937 random(options.seed);
+  const double deg = kPi / 180.0;
+  const double focal =
+      options.face_fill * options.height * options.distance_mm / options.face_height_mm;
+  CameraRig rig;
+  const int n = options.camera_count;
+  for (int i = 0; i < n; ++i) {
+    Camera camera;
+    char name[16];
+    std::snprintf(name, sizeof(name), "cam%02d", i);
+    camera.name = name;
+    camera.width = options.width;
+    camera.height = options.height;
+
+    const double azimuth =
+        n == 1 ? 0.0 : (-0.5 + static_cast<double>(i) / (n - 1)) * options.arc_degrees * deg;
+    const double elevation =
+        n > 4 ? (i % 2 == 0 ? 1.0 : -1.0) * options.elevation_degrees * deg : 0.0;
+    const Eigen::Vector3d direction(std::sin(azimuth) * std::cos(elevation), std::sin(elevation),
+                                    std::cos(azimuth) * std::cos(elevation));
+    const Eigen::Vector3d center = options.target_in_world + options.distance_mm * direction;
+    Eigen::Matrix3d R = LookRotation(-direction);
+    // Imperfect aim and roll, as a real rig has: small rotations in the camera frame.
+    const double aim_x = Symmetric(random, options.aim_jitter_degrees) * deg;
+    const double aim_y = Symmetric(random, options.aim_jitter_degrees) * deg;
+    const double roll = Symmetric(random, options.roll_jitter_degrees) * deg;
+    const Eigen::Matrix3d jitter = (Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()) *
+                                    Eigen::AngleAxisd(aim_y, Eigen::Vector3d::UnitY()) *
+                                    Eigen::AngleAxisd(aim_x, Eigen::Vector3d::UnitX()))
+                                       .toRotationMatrix();
+    R = jitter * R;
+    camera.R = R;
+    camera.t = -R * center;
+
+    const double fx = focal * (1.0 + Symmetric(random, options.focal_jitter));
+    const double fy = fx * (1.0 + Symmetric(random, 0.002));
+    const double cx = 0.5 * (options.width - 1) +
+                      Symmetric(random, options.principal_point_jitter) * options.width;
+    const double cy = 0.5 * (options.height - 1) +
+                      Symmetric(random, options.principal_point_jitter) * options.height;
+    camera.K << fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0;
+    camera.distortion << Symmetric(random, options.k1_max), Symmetric(random, options.k2_max),
+        Symmetric(random, options.tangential_max), Symmetric(random, options.tangential_max), 0.0;
+    rig.cameras.push_back(camera);
+  }
+  return rig;
+}
+
+}  // namespace facecap
