@@ -1186,15 +1186,15 @@ void ExpressionModel::Build(const Eigen::VectorXd& relief_mm) {
   mouth_shape.lateral_rise = 0.6;  // the line from the corners back towards the hinge
   g.mouth =
       ContourBand(g.Points(lm::kUpperLipContour), g.Points(lm::kLowerLipContour), mouth_shape);
-  ContourBand::Shape eye_shape;
-  eye_shape.corner_half_width_mm = 0.3;
-  eye_shape.lateral_growth = 0.2;
+  ContourBand::Shape narrow_shape;  // lids and brows: thin bands, nothing rises beyond them
+  narrow_shape.corner_half_width_mm = 0.3;
+  narrow_shape.lateral_growth = 0.2;
   for (const Side& side : {kRightSide, kLeftSide}) {
     const int k = side.s > 0 ? 1 : 0;
     g.brows[k] = ContourBand(g.Points(side.Ids(lm::kUpperBrowLine)),
-                             g.Points(side.Ids(lm::kLowerBrowLine)), eye_shape);
+                             g.Points(side.Ids(lm::kLowerBrowLine)), narrow_shape);
     g.eyes[k] = ContourBand(g.Points(side.Ids(lm::kUpperLid)), g.Points(side.Ids(lm::kLowerLid)),
-                            eye_shape);
+                            narrow_shape);
     // The eyeball centre: 11 mm behind the middle of the lid opening (an eyeball of 12 mm
     // radius whose cornea bulges 1 mm in front of the lid plane).
     const Eigen::Vector3d upper = g.A(side.Id(lm::kUpperLidMid));
@@ -1204,6 +1204,13 @@ void ExpressionModel::Build(const Eigen::VectorXd& relief_mm) {
     for (int i = 1; i < 200; ++i) {
       const double x = g.eyes[k].x0() + (g.eyes[k].x1() - g.eyes[k].x0()) * i / 200.0;
       widest = std::max(widest, g.EyeGapAngleDeg(side, x));
+    }
+    if (!(widest > 0.5)) {
+      throw InvalidInput("the " + std::string(side.s > 0 ? "left" : "right") +
+                         " eye of the rest face is closed (its lid contours open by " +
+                         std::to_string(widest) +
+                         " degrees): the canonical landmarks do not "
+                         "lie on an open canonical face");
     }
     g.eye_gap_angle_deg[k] = widest;
   }

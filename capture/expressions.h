@@ -174,8 +174,8 @@ class ExpressionModel {
  public:
   // From a refinement of the canonical face (RefineFace). Fields are placed on the smooth surface
   // (the relief removed along the normal), so relief does not perturb them; posed positions
-  // include the relief. Throws InvalidInput for bad options or a face whose landmark map does not
-  // have 468 entries inside the mesh.
+  // include the relief. Throws InvalidInput for bad options, a landmark map without 468 entries
+  // inside the mesh, or landmarks that do not describe an open canonical face (closed eyes).
   explicit ExpressionModel(const RefinedFace& face, const ExpressionOptions& options = {});
   // From any mesh in the face frame (mm) whose canonical landmarks are known:
   // canonical_to_vertex[i] is the vertex of canonical vertex i (468 entries; the canonical mesh
