@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "capture/seeded_random.h"
 #include "core/error.h"
 
 namespace facecap {
@@ -20,20 +21,7 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-std::string Num(double value) {
-  std::ostringstream out;
-  out.precision(10);
-  out << value;
-  return out.str();
-}
 
-// Uniform double in [0, 1) from a Mersenne twister, spelled out (std::uniform_real_distribution
-// differs between standard libraries; this does not).
-double Uniform01(std::mt19937& random) {
-  const uint64_t high = random() >> 5;
-  const uint64_t low = random() >> 6;
-  return static_cast<double>((high << 26) | low) / 9007199254740992.0;
-}
 double Uniform(std::mt19937& random, double lo, double hi) {
   return lo + (hi - lo) * Uniform01(random);
 }
@@ -536,8 +524,8 @@ void FaceTextureOptions::Check() const {
   if (size < 64 || size > 16384) fail("size must be in 64..16384, got " + std::to_string(size));
   auto in_range = [&](const char* field, double value, double lo, double hi) {
     if (!(value >= lo && value <= hi)) {
-      fail(std::string(field) + " must be in [" + Num(lo) + ", " + Num(hi) + "], got " +
-           Num(value));
+      fail(std::string(field) + " must be in [" + FormatNumber(lo) + ", " + FormatNumber(hi) + "], got " +
+           FormatNumber(value));
     }
   };
   in_range("tone_variation", tone_variation, 0.0, 0.5);
@@ -645,11 +633,11 @@ Eigen::Vector3d Lighting::Irradiance(const Eigen::Vector3d& normal) const {
 
 void SensorOptions::Check() const {
   if (!(exposure > 0.0) || !std::isfinite(exposure)) {
-    throw InvalidInput("sensor option exposure must be positive and finite, got " + Num(exposure));
+    throw InvalidInput("sensor option exposure must be positive and finite, got " + FormatNumber(exposure));
   }
   if (!(noise_sigma >= 0.0) || !std::isfinite(noise_sigma)) {
     throw InvalidInput("sensor option noise_sigma must be non-negative and finite, got " +
-                       Num(noise_sigma));
+                       FormatNumber(noise_sigma));
   }
 }
 
@@ -663,7 +651,7 @@ std::vector<double> MakeExposureGains(int camera_count, double max_stops, uint32
     throw InvalidInput("camera count must not be negative, got " + std::to_string(camera_count));
   }
   if (!(max_stops >= 0.0 && max_stops <= 3.0)) {
-    throw InvalidInput("exposure max_stops must be in [0, 3], got " + Num(max_stops));
+    throw InvalidInput("exposure max_stops must be in [0, 3], got " + FormatNumber(max_stops));
   }
   std::mt19937 random(seed);
   std::vector<double> gains;
@@ -710,7 +698,7 @@ const std::array<float, kNormalBins>& NormalTable() {
 
 void AddSensorNoise(Image& image, double sigma, uint64_t seed) {
   if (!(sigma >= 0.0) || !std::isfinite(sigma)) {
-    throw InvalidInput("sensor noise sigma must be non-negative and finite, got " + Num(sigma));
+    throw InvalidInput("sensor noise sigma must be non-negative and finite, got " + FormatNumber(sigma));
   }
   if (sigma == 0.0) return;
   const auto& normal = NormalTable();

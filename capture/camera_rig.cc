@@ -10,6 +10,7 @@
 #include <set>
 #include <sstream>
 
+#include "capture/seeded_random.h"
 #include "core/error.h"
 #include "core/files.h"
 
@@ -20,20 +21,7 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kMaxImageSide = 16384;
 
-std::string Num(double value) {
-  std::ostringstream out;
-  out.precision(10);
-  out << value;
-  return out.str();
-}
 
-// Uniform double in [0, 1) from a Mersenne twister, spelled out (std::uniform_real_distribution
-// differs between standard libraries; this does not).
-double Uniform01(std::mt19937& random) {
-  const uint64_t high = random() >> 5;
-  const uint64_t low = random() >> 6;
-  return static_cast<double>((high << 26) | low) / 9007199254740992.0;
-}
 // Uniform in [-limit, limit].
 double Symmetric(std::mt19937& random, double limit) {
   return (2.0 * Uniform01(random) - 1.0) * limit;
@@ -307,13 +295,13 @@ void ArcRigOptions::Check() const {
   if (!target_in_world.allFinite()) fail("target_in_world must be finite");
   auto positive = [&](const char* field, double value) {
     if (!(value > 0.0) || !std::isfinite(value)) {
-      fail(std::string(field) + " must be positive and finite, got " + Num(value));
+      fail(std::string(field) + " must be positive and finite, got " + FormatNumber(value));
     }
   };
   auto in_range = [&](const char* field, double value, double lo, double hi) {
     if (!(value >= lo && value <= hi)) {
-      fail(std::string(field) + " must be in [" + Num(lo) + ", " + Num(hi) + "], got " +
-           Num(value));
+      fail(std::string(field) + " must be in [" + FormatNumber(lo) + ", " + FormatNumber(hi) + "], got " +
+           FormatNumber(value));
     }
   };
   positive("distance_mm", distance_mm);

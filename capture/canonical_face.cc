@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "capture/seeded_random.h"
 #include "core/error.h"
 #include "core/geometry.h"
 
@@ -233,13 +234,6 @@ RawMesh ParseGeometryPipelineMetadata(const uint8_t* begin, const uint8_t* end,
   return mesh;
 }
 
-// Uniform double in [0, 1) from a Mersenne twister, spelled out (std::uniform_real_distribution
-// differs between standard libraries; this does not).
-double Uniform01(std::mt19937& random) {
-  const uint64_t high = random() >> 5;                                  // 27 bits
-  const uint64_t low = random() >> 6;                                   // 26 bits
-  return static_cast<double>((high << 26) | low) / 9007199254740992.0;  // 2^53
-}
 
 // A sum of plane waves with random directions, log-uniform wavelengths in [shortest, longest]
 // and random phases: smooth, band-limited, and cheap to evaluate anywhere in space. Restricted to

@@ -15,12 +15,6 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-std::string Num(double value) {
-  std::ostringstream out;
-  out.precision(10);
-  out << value;
-  return out.str();
-}
 
 const std::map<std::string, int>& Dictionaries() {
   static const std::map<std::string, int> names = {
@@ -59,17 +53,17 @@ void CharucoBoardOptions::Check() const {
          std::to_string(squares_y));
   }
   if (!(square_mm > 0.0) || !std::isfinite(square_mm)) {
-    fail("square_mm must be positive, got " + Num(square_mm));
+    fail("square_mm must be positive, got " + FormatNumber(square_mm));
   }
   if (!(marker_mm > 0.0 && marker_mm < square_mm)) {
-    fail("marker_mm must be positive and below square_mm (" + Num(square_mm) + "), got " +
-         Num(marker_mm));
+    fail("marker_mm must be positive and below square_mm (" + FormatNumber(square_mm) + "), got " +
+         FormatNumber(marker_mm));
   }
   if (!(margin_mm >= 0.0 && margin_mm <= 10.0 * square_mm)) {
-    fail("margin_mm must be in [0, 10 * square_mm], got " + Num(margin_mm));
+    fail("margin_mm must be in [0, 10 * square_mm], got " + FormatNumber(margin_mm));
   }
   if (!(texels_per_mm >= 1.0 && texels_per_mm <= 64.0)) {
-    fail("texels_per_mm must be in [1, 64], got " + Num(texels_per_mm));
+    fail("texels_per_mm must be in [1, 64], got " + FormatNumber(texels_per_mm));
   }
   const double texels = (squares_x * square_mm + 2 * margin_mm) * texels_per_mm *
                         ((squares_y * square_mm + 2 * margin_mm) * texels_per_mm);
@@ -169,7 +163,7 @@ void CalibrationTrajectoryOptions::Check() const {
   }
   auto angle = [&](const char* field, double value) {
     if (!(value >= 0.0 && value <= 80.0)) {
-      fail(std::string(field) + " must be in [0, 80], got " + Num(value));
+      fail(std::string(field) + " must be in [0, 80], got " + FormatNumber(value));
     }
   };
   angle("max_pitch_degrees", max_pitch_degrees);

@@ -34,12 +34,6 @@ constexpr float kDepthJumpMm = 5.0f;
 // Pixels between evaluations of the (smooth) backdrop.
 constexpr int kBackdropStep = 4;
 
-std::string Num(double value) {
-  std::ostringstream out;
-  out.precision(10);
-  out << value;
-  return out.str();
-}
 
 // sRGB 8-bit -> linear light.
 const std::array<float, 256>& SrgbToLinearTable() {
@@ -252,10 +246,10 @@ void RigRenderOptions::Check() const {
     fail("supersample must be in 1..4, got " + std::to_string(supersample));
   }
   if (!(near_mm > 0.0) || !std::isfinite(near_mm)) {
-    fail("near_mm must be positive and finite, got " + Num(near_mm));
+    fail("near_mm must be positive and finite, got " + FormatNumber(near_mm));
   }
   if (!(backdrop_variation >= 0.0 && backdrop_variation <= 100.0)) {
-    fail("backdrop_variation must be in [0, 100], got " + Num(backdrop_variation));
+    fail("backdrop_variation must be in [0, 100], got " + FormatNumber(backdrop_variation));
   }
   lighting.Check();
 }

@@ -3,6 +3,7 @@
 // one line and exits non-zero. No assert or abort is used for input checks.
 #pragma once
 
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -37,5 +38,13 @@ class ExternalToolError : public Error {
  public:
   using Error::Error;
 };
+
+// A number for an error message, with up to 10 significant digits ("0.3", "1e-12").
+inline std::string FormatNumber(double value) {
+  std::ostringstream out;
+  out.precision(10);
+  out << value;
+  return out.str();
+}
 
 }  // namespace facecap
