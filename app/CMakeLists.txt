@@ -3,7 +3,10 @@ add_executable(facecap
   command_curvature.cc
   command_demo.cc
   command_select.cc
+  command_synth.cc
 )
-target_link_libraries(facecap PRIVATE facecap_core facecap_select CLI11::CLI11 nlohmann_json::nlohmann_json facecap_warnings)
+target_link_libraries(facecap PRIVATE facecap_core facecap_capture facecap_select CLI11::CLI11 nlohmann_json::nlohmann_json facecap_warnings)
 # The executable sits at the top of the build folder: build/facecap.
 set_target_properties(facecap PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+# The demo finds configs/synth/default.yaml in the source tree.
+target_compile_definitions(facecap PRIVATE FACECAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

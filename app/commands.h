@@ -6,5 +6,6 @@ namespace facecap {
 int RunCurvatureCommand(int argc, char** argv);
 int RunDemoCommand(int argc, char** argv);
 int RunSelectCommand(int argc, char** argv);
+int RunSynthCommand(int argc, char** argv);
 
 }  // namespace facecap

@@ -23,6 +23,8 @@ const Command kCommands[] = {
      "per-vertex curvature (H, K, k1, k2) of a PLY/OBJ mesh over adaptive N-ring patches"},
     {"select", facecap::RunSelectCommand,
      "select N feature points on a mesh sequence (segments, range of motion, quotas)"},
+    {"synth", facecap::RunSynthCommand,
+     "render a synthetic capture session (videos, calibration take, exact ground truth)"},
 };
 
 void PrintUsage(FILE* out) {

@@ -20,3 +20,8 @@ if(TARGET facecap_test_support)
   target_link_libraries(method_figures PRIVATE
     facecap_select facecap_test_support facecap_core facecap_warnings)
 endif()
+
+# `facecap synth` on the default session (issue 4: <= 60 s on 2 cores).
+add_executable(synth_benchmark synth_benchmark.cc)
+target_compile_definitions(synth_benchmark PRIVATE FACECAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(synth_benchmark PRIVATE facecap_capture facecap_core facecap_warnings)

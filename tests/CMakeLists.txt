@@ -51,3 +51,8 @@ facecap_add_test(appearance_test capture/appearance_test.cc LIBS facecap_capture
 facecap_add_test(rig_renderer_test capture/rig_renderer_test.cc LIBS facecap_capture TBB::tbb)
 facecap_add_test(charuco_board_test capture/charuco_board_test.cc LIBS facecap_capture facecap_opencv)
 facecap_add_test(expressions_test capture/expressions_test.cc LIBS facecap_capture)
+facecap_add_test(video_test capture/video_test.cc LIBS facecap_capture)
+facecap_add_test(synth_session_test capture/synth_session_test.cc LIBS facecap_capture nlohmann_json::nlohmann_json)
+find_package(dlib REQUIRED)
+facecap_add_test(synth_dlib_test capture/synth_dlib_test.cc LIBS facecap_capture dlib::dlib)
+facecap_add_test(synth_cli_test app/synth_cli_test.cc LIBS facecap_capture)

@@ -1,0 +1,784 @@
+#include "capture/synth_session.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <future>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <set>
+#include <sstream>
+#include <system_error>
+#include <unistd.h>
+
+#include "capture/appearance.h"
+#include "capture/canonical_face.h"
+#include "capture/expressions.h"
+#include "capture/rig_renderer.h"
+#include "core/error.h"
+#include "core/files.h"
+#include "core/geometry.h"
+#include "core/landmarks_file.h"
+#include "core/log.h"
+#include "core/mesh_io.h"
+#include "core/sequence.h"
+
+namespace facecap {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+void Require(bool ok, const std::string& field, const std::string& rule, double value) {
+  if (!ok) {
+    throw InvalidInput("synth option " + field + " = " + FormatNumber(value) + ": " + rule);
+  }
+}
+
+// The timeline the options describe, `frames` frames at the video rate.
+Timeline BuildTimeline(const SynthOptions& options) {
+  YAML::Node node;
+  if (options.timeline_yaml.empty()) {
+    node["builtin"] = "range_of_motion";
+  } else {
+    try {
+      node = YAML::Load(options.timeline_yaml);
+    } catch (const YAML::Exception& e) {
+      throw InvalidInput(std::string("synth performance: not valid YAML: ") + e.what());
+    }
+    if (!node.IsMap()) throw InvalidInput("synth performance: expected a map of timeline keys");
+  }
+  node["frames"] = options.frames;
+  node["frames_per_second"] = options.frames_per_second;
+  // The speech-like performance follows the session's seed unless the timeline gives its own.
+  if (node["builtin"] && node["builtin"].as<std::string>() == "speech" && !node["seed"]) {
+    node["seed"] = options.seed;
+  }
+  YAML::Emitter out;
+  out << node;
+  try {
+    return ParseTimeline(out.c_str());
+  } catch (const InvalidInput& e) {
+    throw InvalidInput(std::string("synth performance: ") + e.what());
+  }
+}
+
+}  // namespace
+
+void SynthOptions::Check() const {
+  Require(vertices >= 468 && vertices <= 5000000, "vertices", "must be in [468, 5000000]",
+          vertices);
+  Require(relief_mm_min >= 0 && std::isfinite(relief_mm_min), "relief_mm_min",
+          "must be >= 0", relief_mm_min);
+  Require(relief_mm_max >= relief_mm_min && relief_mm_max <= 5 && std::isfinite(relief_mm_max),
+          "relief_mm_max", "must be in [relief_mm_min, 5]", relief_mm_max);
+  Require(frames >= 1 && frames <= 100000, "frames", "must be in [1, 100000]", frames);
+  Require(heldout_frames >= 0 && heldout_frames <= 100000, "heldout_frames",
+          "must be in [0, 100000]", heldout_frames);
+  Require(supersample >= 1 && supersample <= 4, "supersample", "must be in [1, 4]", supersample);
+  Require(texture_size >= 256 && texture_size <= 8192, "texture_size", "must be in [256, 8192]",
+          texture_size);
+  Require(noise_sigma >= 0 && noise_sigma <= 50, "noise_sigma", "must be in [0, 50] grey levels",
+          noise_sigma);
+  Require(exposure_stops >= 0 && exposure_stops <= 3, "exposure_stops", "must be in [0, 3]",
+          exposure_stops);
+  Require(calibration_frames >= 0 && calibration_frames <= 10000, "calibration_frames",
+          "must be in [0, 10000]", calibration_frames);
+  Require(lead_in_frames >= 0 && lead_in_frames <= 1000, "lead_in_frames", "must be in [0, 1000]",
+          lead_in_frames);
+  Require(max_offset_frames >= 0 && max_offset_frames <= 100, "max_offset_frames",
+          "must be in [0, 100]", max_offset_frames);
+  if (flash) {
+    // Every camera must see a frame before the flash (a jump in brightness is what is found) and
+    // the flash must come before the performance, which every camera must record from its start.
+    Require(flash_frame > max_offset_frames, "flash_frame",
+            "must be after max_offset_frames (" + std::to_string(max_offset_frames) +
+                ") so that every camera records a frame before the flash",
+            flash_frame);
+    Require(lead_in_frames > flash_frame, "lead_in_frames",
+            "must be after flash_frame (" + std::to_string(flash_frame) +
+                "): the performance starts after the flash",
+            lead_in_frames);
+    Require(flash_gain >= 1.5 && flash_gain <= 20, "flash_gain", "must be in [1.5, 20]",
+            flash_gain);
+  }
+  Require(frames_per_second > 0 && frames_per_second <= 1000, "frames_per_second",
+          "must be in (0, 1000]", frames_per_second);
+  Require(rig.width % 2 == 0 && rig.height % 2 == 0, "rig width/height",
+          "must be even (video codecs need even sizes)", rig.width % 2 ? rig.width : rig.height);
+  if (rig.width < 64 || rig.height < 48 || rig.width > 4096 || rig.height > 4096) {
+    throw InvalidInput("synth option size = " + std::to_string(rig.width) + "x" +
+                       std::to_string(rig.height) + ": must be within 64x48 .. 4096x4096");
+  }
+  rig.Check();
+  board.Check();
+  BuildTimeline(*this);  // throws for an invalid timeline, e.g. a range of motion < 58 frames
+}
+
+std::vector<int> SynthStartOffsets(const SynthOptions& options, int take) {
+  const int n = options.rig.camera_count;
+  std::vector<int> offsets(n, 0);
+  if (!options.flash || options.max_offset_frames == 0 || n == 0) return offsets;
+  std::mt19937 random(options.seed * 7919u + 104729u * static_cast<uint32_t>(take + 1));
+  std::uniform_int_distribution<int> draw(0, options.max_offset_frames);
+  for (int& s : offsets) s = draw(random);
+  const int lowest = *std::min_element(offsets.begin(), offsets.end());
+  for (int& s : offsets) s -= lowest;  // the first camera to start defines the clock
+  return offsets;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Config file
+
+namespace {
+
+class ConfigReader {
+ public:
+  explicit ConfigReader(std::string path) : path_(std::move(path)) {}
+
+  [[noreturn]] void Fail(const YAML::Node& node, const std::string& key,
+                         const std::string& message) const {
+    const int line = node.Mark().line >= 0 ? node.Mark().line + 1 : 0;
+    throw InvalidInput(path_ + ":" + std::to_string(line) + ": " + key + ": " + message);
+  }
+
+  // Checks that `map` is a map whose keys are all in `known`.
+  void Keys(const YAML::Node& map, const std::string& section,
+            const std::set<std::string>& known) const {
+    if (!map.IsMap()) Fail(map, section, "expected a map of keys");
+    for (const auto& item : map) {
+      const std::string key = item.first.as<std::string>();
+      if (!known.count(key)) {
+        std::string list;
+        for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
+        Fail(item.first, Name(section, key), "unknown key (known: " + list + ")");
+      }
+    }
+  }
+
+  template <typename T>
+  void Get(const YAML::Node& map, const std::string& section, const std::string& key,
+           T* value) const {
+    const YAML::Node node = map[key];
+    if (!node) return;
+    try {
+      if constexpr (std::is_same_v<T, bool>) {
+        *value = node.as<bool>();
+      } else if constexpr (std::is_integral_v<T>) {
+        const double d = node.as<double>();
+        if (d != std::floor(d)) throw YAML::BadConversion(node.Mark());
+        if (d < 0 && std::is_unsigned_v<T>) throw YAML::BadConversion(node.Mark());
+        *value = static_cast<T>(node.as<long long>());
+      } else {
+        *value = node.as<T>();
+      }
+    } catch (const YAML::Exception&) {
+      const char* type = std::is_same_v<T, bool>       ? "true or false"
+                         : std::is_unsigned_v<T>       ? "a non-negative whole number"
+                         : std::is_integral_v<T>       ? "a whole number"
+                         : std::is_floating_point_v<T> ? "a number"
+                                                       : "a string";
+      Fail(node, Name(section, key), std::string("expected ") + type);
+    }
+  }
+
+  static std::string Name(const std::string& section, const std::string& key) {
+    return section.empty() ? key : section + "." + key;
+  }
+
+ private:
+  std::string path_;
+};
+
+}  // namespace
+
+SynthOptions LoadSynthConfig(const std::string& path, const SynthOptions& defaults) {
+  std::ifstream file(path);
+  if (!file) throw IoError("cannot read synth config " + path);
+  std::stringstream text;
+  text << file.rdbuf();
+  YAML::Node root;
+  try {
+    root = YAML::Load(text.str());
+  } catch (const YAML::Exception& e) {
+    throw InvalidInput(path + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + e.msg);
+  }
+  SynthOptions o = defaults;
+  if (root.IsNull()) return o;
+  const ConfigReader r(path);
+  r.Keys(root, "", {"seed", "face", "performance", "rig", "render", "appearance", "calibration",
+                    "sync", "video"});
+  r.Get(root, "", "seed", &o.seed);
+  if (const YAML::Node s = root["face"]) {
+    r.Keys(s, "face", {"vertices", "relief_mm_min", "relief_mm_max"});
+    r.Get(s, "face", "vertices", &o.vertices);
+    r.Get(s, "face", "relief_mm_min", &o.relief_mm_min);
+    r.Get(s, "face", "relief_mm_max", &o.relief_mm_max);
+  }
+  if (const YAML::Node s = root["performance"]) {
+    r.Keys(s, "performance", {"frames", "heldout_frames", "builtin", "keyframes", "seed", "name"});
+    r.Get(s, "performance", "frames", &o.frames);
+    r.Get(s, "performance", "heldout_frames", &o.heldout_frames);
+    // The timeline keys go to ParseTimeline (capture/expressions.h), which checks them.
+    YAML::Node timeline;
+    for (const char* key : {"builtin", "keyframes", "seed"}) {
+      if (s[key]) timeline[key] = s[key];
+    }
+    if (s["name"]) timeline["performance"] = s["name"];
+    if (timeline.size() > 0) {
+      YAML::Emitter out;
+      out << timeline;
+      o.timeline_yaml = out.c_str();
+    }
+  }
+  if (const YAML::Node s = root["rig"]) {
+    r.Keys(s, "rig", {"cameras", "width", "height", "distance_mm", "arc_degrees",
+                      "elevation_degrees", "face_fill", "k1_max", "k2_max"});
+    r.Get(s, "rig", "cameras", &o.rig.camera_count);
+    r.Get(s, "rig", "width", &o.rig.width);
+    r.Get(s, "rig", "height", &o.rig.height);
+    r.Get(s, "rig", "distance_mm", &o.rig.distance_mm);
+    r.Get(s, "rig", "arc_degrees", &o.rig.arc_degrees);
+    r.Get(s, "rig", "elevation_degrees", &o.rig.elevation_degrees);
+    r.Get(s, "rig", "face_fill", &o.rig.face_fill);
+    r.Get(s, "rig", "k1_max", &o.rig.k1_max);
+    r.Get(s, "rig", "k2_max", &o.rig.k2_max);
+  }
+  if (const YAML::Node s = root["render"]) {
+    r.Keys(s, "render", {"supersample"});
+    r.Get(s, "render", "supersample", &o.supersample);
+  }
+  if (const YAML::Node s = root["appearance"]) {
+    r.Keys(s, "appearance", {"texture_size", "noise_sigma", "exposure_stops"});
+    r.Get(s, "appearance", "texture_size", &o.texture_size);
+    r.Get(s, "appearance", "noise_sigma", &o.noise_sigma);
+    r.Get(s, "appearance", "exposure_stops", &o.exposure_stops);
+  }
+  if (const YAML::Node s = root["calibration"]) {
+    r.Keys(s, "calibration",
+           {"frames", "squares_x", "squares_y", "square_mm", "marker_mm", "dictionary"});
+    r.Get(s, "calibration", "frames", &o.calibration_frames);
+    r.Get(s, "calibration", "squares_x", &o.board.squares_x);
+    r.Get(s, "calibration", "squares_y", &o.board.squares_y);
+    r.Get(s, "calibration", "square_mm", &o.board.square_mm);
+    r.Get(s, "calibration", "marker_mm", &o.board.marker_mm);
+    r.Get(s, "calibration", "dictionary", &o.board.dictionary);
+  }
+  if (const YAML::Node s = root["sync"]) {
+    r.Keys(s, "sync",
+           {"flash", "lead_in_frames", "flash_frame", "max_offset_frames", "flash_gain"});
+    r.Get(s, "sync", "flash", &o.flash);
+    r.Get(s, "sync", "lead_in_frames", &o.lead_in_frames);
+    r.Get(s, "sync", "flash_frame", &o.flash_frame);
+    r.Get(s, "sync", "max_offset_frames", &o.max_offset_frames);
+    r.Get(s, "sync", "flash_gain", &o.flash_gain);
+  }
+  if (const YAML::Node s = root["video"]) {
+    r.Keys(s, "video", {"codec", "fps"});
+    std::string codec = ToString(o.codec);
+    r.Get(s, "video", "codec", &codec);
+    try {
+      o.codec = ParseVideoCodec(codec);
+    } catch (const InvalidInput& e) {
+      r.Fail(s["codec"], "video.codec", e.what());
+    }
+    r.Get(s, "video", "fps", &o.frames_per_second);
+  }
+  try {
+    o.Check();
+  } catch (const InvalidInput& e) {
+    throw InvalidInput(path + ": " + e.what());
+  }
+  return o;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The session
+
+std::string SynthSummary::ToText() const {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(1);
+  s << "session         " << out_dir << "\n"
+    << "face            " << vertices << " vertices, performance '" << performance << "', "
+    << frames << " frames\n"
+    << "cameras         " << cameras << " x " << width << "x" << height << ", " << video_frames
+    << " frames per face video, " << calibration_frames << " per calibration video\n";
+  auto list = [](const std::vector<int>& v) {
+    std::string t;
+    for (int x : v) t += (t.empty() ? "" : " ") + std::to_string(x);
+    return t;
+  };
+  s << "start offsets   face take: " << list(face_offsets)
+    << " frames; calibration take: " << list(calibration_offsets) << " frames\n"
+    << "time            face " << seconds_face << " s, texture " << seconds_texture
+    << " s, performance " << seconds_perform << " s, face videos " << seconds_face_video
+    << " s, calibration videos " << seconds_calibration_video << " s, ground truth "
+    << seconds_ground_truth << " s; total " << seconds_total << " s wall, " << cpu_seconds
+    << " s CPU\n";
+  return s.str();
+}
+
+namespace {
+
+double ProcessCpuSeconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
+
+// Box-downsamples by an integer factor.
+Image Downsample(const Image& image, int factor) {
+  if (factor <= 1) return image;
+  Image out(image.width / factor, image.height / factor);
+  for (int y = 0; y < out.height; ++y) {
+    for (int x = 0; x < out.width; ++x) {
+      int sum[3] = {0, 0, 0};
+      for (int j = 0; j < factor; ++j) {
+        for (int i = 0; i < factor; ++i) {
+          const Rgb c = image.At(x * factor + i, y * factor + j);
+          for (int k = 0; k < 3; ++k) sum[k] += c[k];
+        }
+      }
+      const int n = factor * factor;
+      out.Set(x, y, {static_cast<uint8_t>((sum[0] + n / 2) / n),
+                     static_cast<uint8_t>((sum[1] + n / 2) / n),
+                     static_cast<uint8_t>((sum[2] + n / 2) / n)});
+    }
+  }
+  return out;
+}
+
+// One image of every camera in a grid, each at most 640 pixels wide, labelled with its name.
+Image CameraMosaic(const std::vector<Image>& images, const CameraRig& rig) {
+  const int n = static_cast<int>(images.size());
+  const int columns = n <= 4 ? n : (n + 1) / 2 <= 4 ? (n + 1) / 2 : 4;
+  const int rows = (n + columns - 1) / columns;
+  const int factor = std::max(1, (images[0].width + 639) / 640);
+  const int w = images[0].width / factor, h = images[0].height / factor, gap = 4;
+  Image mosaic(columns * w + (columns - 1) * gap, rows * h + (rows - 1) * gap, {255, 255, 255});
+  for (int c = 0; c < n; ++c) {
+    const Image tile = Downsample(images[c], factor);
+    const int x0 = (c % columns) * (w + gap), y0 = (c / columns) * (h + gap);
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) mosaic.Set(x0 + x, y0 + y, tile.At(x, y));
+    }
+    DrawText(mosaic, x0 + 6, y0 + 6, rig.cameras[c].name, {255, 255, 255}, 2);
+  }
+  return mosaic;
+}
+
+}  // namespace
+
+// tests/capture/synth_session_test.cc checks that each lies where its anthropometric definition
+// puts it.
+const std::vector<std::pair<std::string, int>>& SynthCanonicalLandmarks() {
+  static const std::vector<std::pair<std::string, int>> landmarks = {
+      {"endocanthion_left", kCanonicalEndocanthionLeft},
+      {"endocanthion_right", kCanonicalEndocanthionRight},
+      {"exocanthion_left", 263},
+      {"exocanthion_right", 33},
+      {"pronasale", kCanonicalPronasale},
+      {"subnasale", 2},
+      {"sellion", 168},
+      {"cheilion_left", 291},
+      {"cheilion_right", 61},
+      {"labiale_superius", 0},
+      {"labiale_inferius", 17},
+      {"gnathion", 152},
+  };
+  return landmarks;
+}
+
+namespace {
+
+nlohmann::json TimelineJson(const Timeline& timeline) {
+  nlohmann::json j;
+  j["performance"] = timeline.performance;
+  j["frames_per_second"] = timeline.frames_per_second;
+  j["frames"] = timeline.num_frames();
+  j["fields"] = ExpressionNames();
+  j["weights"] = timeline.weights;  // frames x fields
+  return j;
+}
+
+void WriteJson(const std::string& path, const nlohmann::json& j) {
+  WriteAtomically(path, [&](const std::string& tmp) {
+    std::ofstream out(tmp);
+    out << j.dump(2) << "\n";
+    if (!out) throw IoError("cannot write " + path);
+  });
+}
+
+// The session config the later stages read.
+void WriteSessionYaml(const std::string& path, const SynthOptions& o, const CameraRig& rig,
+                      const std::string& name) {
+  YAML::Emitter e;
+  e << YAML::Comment("facecap session, written by facecap synth (seed " +
+                     std::to_string(o.seed) + "). Paths are relative to this file's folder.");
+  e << YAML::BeginMap;
+  e << YAML::Key << "session" << YAML::Value << YAML::BeginMap;
+  e << YAML::Key << "name" << YAML::Value << name;
+  e << YAML::Key << "length_unit" << YAML::Value << "mm";
+  e << YAML::Key << "frames_per_second" << YAML::Value << o.frames_per_second;
+  e << YAML::EndMap;
+  e << YAML::Key << "cameras" << YAML::Value << YAML::BeginSeq;
+  for (const Camera& camera : rig.cameras) {
+    e << YAML::BeginMap;
+    e << YAML::Key << "name" << YAML::Value << camera.name;
+    e << YAML::Key << "video" << YAML::Value << "videos/" + camera.name + ".avi";
+    if (o.calibration_frames > 0) {
+      e << YAML::Key << "calibration_video" << YAML::Value
+        << "videos/calibration/" + camera.name + ".avi";
+    }
+    e << YAML::EndMap;
+  }
+  e << YAML::EndSeq;
+  e << YAML::Key << "calibration" << YAML::Value << YAML::BeginMap;
+  if (o.calibration_frames > 0) {
+    e << YAML::Key << "board" << YAML::Value << YAML::Flow << YAML::BeginMap;
+    e << YAML::Key << "type" << YAML::Value << "charuco";
+    e << YAML::Key << "squares_x" << YAML::Value << o.board.squares_x;
+    e << YAML::Key << "squares_y" << YAML::Value << o.board.squares_y;
+    e << YAML::Key << "square_mm" << YAML::Value << o.board.square_mm;
+    e << YAML::Key << "marker_mm" << YAML::Value << o.board.marker_mm;
+    e << YAML::Key << "dictionary" << YAML::Value << o.board.dictionary;
+    e << YAML::EndMap;
+  } else {
+    e << YAML::Key << "rig" << YAML::Value << "ground_truth/rig.yaml";
+  }
+  e << YAML::EndMap;
+  e << YAML::Key << "sync" << YAML::Value << YAML::BeginMap;
+  e << YAML::Key << "method" << YAML::Value << (o.flash ? "flash" : "none");
+  e << YAML::EndMap;
+  // Frames of the synchronized timeline (the flash is frame 0; without one, video frame 0).
+  e << YAML::Key << "frames" << YAML::Value << YAML::BeginMap;
+  e << YAML::Key << "first" << YAML::Value << o.lead_in_frames - (o.flash ? o.flash_frame : 0);
+  e << YAML::Key << "count" << YAML::Value << o.frames;
+  e << YAML::EndMap;
+  e << YAML::Key << "ground_truth" << YAML::Value << "ground_truth";
+  e << YAML::EndMap;
+  WriteAtomically(path, [&](const std::string& tmp) {
+    std::ofstream out(tmp);
+    out << e.c_str() << "\n";
+    if (!out) throw IoError("cannot write " + path);
+  });
+}
+
+// Removes a folder on destruction unless released.
+class FolderGuard {
+ public:
+  explicit FolderGuard(fs::path path) : path_(std::move(path)) {}
+  ~FolderGuard() {
+    if (!path_.empty()) {
+      std::error_code ec;
+      fs::remove_all(path_, ec);
+    }
+  }
+  void Release() { path_.clear(); }
+
+ private:
+  fs::path path_;
+};
+
+// Renders one take: `video_frames` frames per camera, camera c starting at global frame
+// offsets[c]; pose(g) prepares the scene of global frame g (returning an id: equal ids mean an
+// identical scene, rendered once per camera and reused with fresh noise); `keep(c, g, image)`
+// sees every image.
+struct TakeRenderer {
+  const RigRenderer& renderer;
+  const SynthOptions& options;
+  const std::vector<double>& gains;
+  Progress& progress;
+
+  void Run(const std::vector<int>& offsets, int video_frames, const std::string& folder,
+           const std::function<int(int g)>& pose, const TexturedMesh& mesh, const Texture& texture,
+           const std::function<void(int c, int g, const Image&)>& keep, int take) {
+    const int n = static_cast<int>(offsets.size());
+    std::vector<std::unique_ptr<VideoWriter>> writers;
+    for (int c = 0; c < n; ++c) {
+      writers.push_back(std::make_unique<VideoWriter>(
+          folder + "/" + renderer.rig().cameras[c].name + ".avi", options.rig.width,
+          options.rig.height, options.frames_per_second, options.codec));
+    }
+    const int last = *std::max_element(offsets.begin(), offsets.end()) + video_frames;
+    std::vector<int> cached_id(n, -2);
+    std::vector<Image> cached(n);
+    // Encoding (single-threaded in FFmpeg, ~40 % of a render) overlaps the next frame's renders.
+    std::future<void> encoding;
+    for (int g = 0; g < last; ++g) {
+      const int id = pose(g);
+      const bool flash = options.flash && g == options.flash_frame;
+      std::vector<std::pair<int, Image>> batch;
+      for (int c = 0; c < n; ++c) {
+        if (g < offsets[c] || g >= offsets[c] + video_frames) continue;
+        // Noise differs per camera, frame and take.
+        const uint64_t noise_seed = NoiseSeed(options.seed + 1000003u * take, c, g);
+        Image image;
+        if (flash) {
+          SensorOptions sensor{gains[c] * options.flash_gain, options.noise_sigma, noise_seed};
+          image = renderer.Render(c, mesh, texture, sensor).image;
+        } else {
+          if (cached_id[c] != id) {
+            cached[c] = renderer.Render(c, mesh, texture, SensorOptions{gains[c], 0.0, 0}).image;
+            cached_id[c] = id;
+          }
+          image = cached[c];
+          if (options.noise_sigma > 0) AddSensorNoise(image, options.noise_sigma, noise_seed);
+        }
+        keep(c, g, image);
+        batch.emplace_back(c, std::move(image));
+      }
+      const auto count = static_cast<int64_t>(batch.size());
+      if (encoding.valid()) encoding.get();  // rethrows a writer's error
+      encoding = std::async(std::launch::async, [&writers, batch = std::move(batch)] {
+        for (const auto& [c, image] : batch) writers[c]->Write(image);
+      });
+      progress.Advance(count);
+    }
+    if (encoding.valid()) encoding.get();
+    for (auto& w : writers) w->Close();
+  }
+};
+
+}  // namespace
+
+SynthSummary RunSynthSession(const SynthOptions& options, const std::string& out_dir,
+                             bool overwrite) {
+  const Stopwatch total;
+  const double cpu_start = ProcessCpuSeconds();
+  options.Check();
+  if (out_dir.empty()) throw InvalidInput("synth: the output folder is empty");
+  const fs::path out = fs::absolute(fs::path(out_dir)).lexically_normal();
+  std::error_code ec;
+  if (fs::exists(out, ec) && !overwrite) {
+    throw InvalidInput("synth: " + out_dir + " already exists (remove it or pass --overwrite)");
+  }
+  const fs::path parent = out.parent_path();
+  if (!fs::is_directory(parent, ec)) {
+    throw IoError("synth: cannot write " + out_dir + ": folder " + parent.string() +
+                  " does not exist");
+  }
+  const std::string name = out.filename().string();
+  const fs::path tmp = parent / ("." + name + ".facecap-tmp-" + std::to_string(::getpid()));
+  fs::remove_all(tmp, ec);
+  fs::create_directories(tmp / "videos" / "calibration");
+  fs::create_directories(tmp / "ground_truth");
+  if (options.heldout_frames > 0) fs::create_directories(tmp / "ground_truth" / "heldout");
+  FolderGuard guard(tmp);
+
+  SynthSummary summary;
+  summary.out_dir = out_dir;
+  summary.cameras = options.rig.camera_count;
+  summary.width = options.rig.width;
+  summary.height = options.rig.height;
+  summary.frames = options.frames;
+
+  // Face, texture, performance.
+  Stopwatch watch;
+  const CanonicalFace canonical = LoadCanonicalFace();
+  const RefinedFace face = RefineFace(canonical, options.vertices, options.seed,
+                                      options.relief_mm_min, options.relief_mm_max);
+  const ExpressionModel model(face);
+  summary.vertices = model.num_vertices();
+  summary.seconds_face = watch.Seconds();
+  LogInfo("synth: face of " + std::to_string(summary.vertices) + " vertices (" +
+          FormatNumber(std::round(summary.seconds_face * 10) / 10) + " s)");
+
+  watch = Stopwatch();
+  FaceTextureOptions texture_options;
+  texture_options.size = options.texture_size;
+  texture_options.seed = options.seed;
+  const Image albedo = MakeFaceTexture(canonical, texture_options);
+  const Texture texture(albedo);
+  summary.seconds_texture = watch.Seconds();
+
+  watch = Stopwatch();
+  const Timeline timeline = BuildTimeline(options);
+  const MeshSequence sequence = Perform(model, timeline);
+  summary.performance = timeline.performance;
+  summary.seconds_perform = watch.Seconds();
+
+  ArcRigOptions rig_options = options.rig;
+  rig_options.seed = options.seed;
+  const CameraRig rig = MakeArcRig(rig_options);
+  RigRenderOptions render_options;
+  render_options.supersample = options.supersample;
+  const RigRenderer renderer(rig, render_options);
+  const std::vector<double> gains =
+      MakeExposureGains(rig_options.camera_count, options.exposure_stops, options.seed);
+
+  const int n = rig_options.camera_count;
+  summary.video_frames = options.lead_in_frames + options.frames;
+  summary.calibration_frames =
+      options.calibration_frames > 0 ? options.lead_in_frames + options.calibration_frames : 0;
+  summary.face_offsets = SynthStartOffsets(options, 0);
+  summary.calibration_offsets = SynthStartOffsets(options, 1);
+
+  Progress progress("synth: rendering", static_cast<int64_t>(n) *
+                                            (summary.video_frames + summary.calibration_frames));
+  TakeRenderer take{renderer, options, gains, progress};
+
+  // The face take.
+  watch = Stopwatch();
+  TexturedMesh mesh;
+  const Triangles triangles = MeshTriangles(model.rest_mesh());
+  mesh.triangles = triangles;
+  mesh.uv = face.uv;
+  int current = -2;
+  auto face_pose = [&](int g) {
+    const int id = g < options.lead_in_frames
+                       ? -1
+                       : std::min(g - options.lead_in_frames, options.frames - 1);
+    if (id != current) {
+      mesh.positions_mm = id < 0 ? model.rest_positions_mm()
+                                 : PositionsD(sequence.Frame(id).cast<double>());
+      mesh.normals = VertexNormals(triangles, mesh.positions_mm);
+      current = id;
+    }
+    return id;
+  };
+  std::vector<Image> first_frames(n);
+  take.Run(summary.face_offsets, summary.video_frames, (tmp / "videos").string(), face_pose, mesh,
+           texture,
+           [&](int c, int g, const Image& image) {
+             if (g == options.lead_in_frames) first_frames[c] = image;
+           },
+           0);
+  summary.seconds_face_video = watch.Seconds();
+
+  // The calibration take: the board alone (the person holding it stands out of view).
+  watch = Stopwatch();
+  if (options.calibration_frames > 0) {
+    const CharucoBoard board(options.board);
+    CalibrationTrajectoryOptions trajectory_options;
+    trajectory_options.pose_count = options.calibration_frames;
+    const std::vector<RigidTransform> trajectory =
+        MakeCalibrationTrajectory(board, trajectory_options);
+    TexturedMesh sheet;
+    int board_current = -2;
+    auto board_pose = [&](int g) {
+      const int id = std::clamp(g - options.lead_in_frames, 0, options.calibration_frames - 1);
+      if (id != board_current) {
+        sheet = board.Mesh(trajectory[id]);
+        board_current = id;
+      }
+      return id;
+    };
+    take.Run(summary.calibration_offsets, summary.calibration_frames,
+             (tmp / "videos" / "calibration").string(), board_pose, sheet, board.texture(),
+             [](int, int, const Image&) {}, 1);
+  }
+  summary.seconds_calibration_video = watch.Seconds();
+  progress.Finish();
+
+  // Ground truth.
+  watch = Stopwatch();
+  const fs::path truth = tmp / "ground_truth";
+  WriteRigYaml((truth / "rig.yaml").string(), rig);
+  {
+    nlohmann::json sync;
+    sync["description"] =
+        "camera c starts recording at global frame start_offset; video frame k shows global "
+        "frame start_offset + k; the flash is global frame flash_frame, the performance starts "
+        "at global frame lead_in_frames";
+    sync["frames_per_second"] = options.frames_per_second;
+    sync["flash"] = options.flash;
+    sync["flash_frame"] = options.flash ? options.flash_frame : -1;
+    sync["lead_in_frames"] = options.lead_in_frames;
+    const std::pair<const char*, const std::vector<int>*> takes[] = {
+        {"face", &summary.face_offsets}, {"calibration", &summary.calibration_offsets}};
+    for (const auto& [take_name, offsets] : takes) {
+      if (std::string(take_name) == "calibration" && options.calibration_frames == 0) continue;
+      nlohmann::json cameras = nlohmann::json::array();
+      for (int c = 0; c < n; ++c) {
+        const int s = (*offsets)[c];
+        cameras.push_back({{"name", rig.cameras[c].name},
+                           {"start_offset", s},
+                           {"flash_video_frame", options.flash ? options.flash_frame - s : -1},
+                           {"first_performance_video_frame", options.lead_in_frames - s}});
+      }
+      sync[take_name]["video_frames"] = std::string(take_name) == "face"
+                                            ? summary.video_frames
+                                            : summary.calibration_frames;
+      sync[take_name]["cameras"] = cameras;
+    }
+    WriteJson((truth / "sync.json").string(), sync);
+  }
+  WriteMesh((truth / "sequence.ply").string(), sequence.FrameMesh(0));
+  WriteSequencePc2((truth / "sequence.pc2").string(), sequence);
+  {
+    LandmarkSet landmarks;
+    landmarks.mm_per_unit = 1.0;
+    for (const auto& [landmark_name, canonical_id] : SynthCanonicalLandmarks()) {
+      Landmark l;
+      l.name = landmark_name;
+      l.vertex = model.CanonicalVertex(canonical_id);
+      l.position = sequence.Frame(0).row(l.vertex).cast<double>().transpose();
+      landmarks.landmarks.push_back(l);
+    }
+    WriteLandmarks((truth / "landmarks.json").string(), landmarks);
+  }
+  WriteJson((truth / "expressions.json").string(), TimelineJson(timeline));
+  if (options.heldout_frames > 0) {
+    Timeline heldout = SpeechLikeTimeline(options.heldout_frames, options.seed + 1);
+    heldout.frames_per_second = options.frames_per_second;
+    const MeshSequence heldout_sequence = Perform(model, heldout);
+    WriteSequencePc2((truth / "heldout" / "sequence.pc2").string(), heldout_sequence);
+    WriteJson((truth / "heldout" / "expressions.json").string(), TimelineJson(heldout));
+  }
+  WritePng((truth / "texture.png").string(), albedo);
+  WritePng((truth / "cameras.png").string(), CameraMosaic(first_frames, rig));
+  WriteSessionYaml((tmp / "session.yaml").string(), options, rig, name);
+  summary.seconds_ground_truth = watch.Seconds();
+
+  summary.seconds_total = total.Seconds();
+  summary.cpu_seconds = ProcessCpuSeconds() - cpu_start;
+  {
+    nlohmann::json j;
+    j["seed"] = options.seed;
+    j["vertices"] = summary.vertices;
+    j["frames"] = options.frames;
+    j["performance"] = summary.performance;
+    j["heldout_frames"] = options.heldout_frames;
+    j["cameras"] = n;
+    j["size"] = {options.rig.width, options.rig.height};
+    j["supersample"] = options.supersample;
+    j["texture_size"] = options.texture_size;
+    j["noise_sigma"] = options.noise_sigma;
+    j["codec"] = ToString(options.codec);
+    j["calibration_frames"] = options.calibration_frames;
+    j["seconds"] = {{"face", summary.seconds_face},
+                    {"texture", summary.seconds_texture},
+                    {"performance", summary.seconds_perform},
+                    {"face_videos", summary.seconds_face_video},
+                    {"calibration_videos", summary.seconds_calibration_video},
+                    {"ground_truth", summary.seconds_ground_truth},
+                    {"total_wall", summary.seconds_total},
+                    {"cpu", summary.cpu_seconds}};
+    WriteJson((tmp / "synth.json").string(), j);
+  }
+
+  // Publish: the new session replaces an old one only now that it is complete.
+  if (fs::exists(out, ec)) {
+    const fs::path old = parent / ("." + name + ".facecap-old-" + std::to_string(::getpid()));
+    fs::rename(out, old, ec);
+    if (ec) throw IoError("synth: cannot replace " + out_dir + ": " + ec.message());
+    fs::rename(tmp, out, ec);
+    if (ec) {
+      fs::rename(old, out, ec);
+      throw IoError("synth: cannot rename the finished session to " + out_dir);
+    }
+    fs::remove_all(old, ec);
+  } else {
+    fs::rename(tmp, out, ec);
+    if (ec) throw IoError("synth: cannot rename the finished session to " + out_dir + ": " +
+                          ec.message());
+  }
+  guard.Release();
+  return summary;
+}
+
+}  // namespace facecap

@@ -1,0 +1,57 @@
+# facecap synth: the default synthetic capture session, the built-in demo (small and quick).
+#   facecap synth --out SESSION --config configs/synth/default.yaml
+# Every key is optional; an omitted key keeps its default (the values below). Command-line
+# options (--cameras, --size, --frames, --vertices, --seed) override this file.
+
+seed: 1                       # every random choice: rig variation, relief, speckle, noise, offsets
+
+face:
+  vertices: 50000             # refined canonical face (468 .. 5 000 000; within ~15 %)
+  relief_mm_min: 0.05         # skin relief: its peak amplitude varies over the face in this range
+  relief_mm_max: 0.2
+
+performance:
+  frames: 60                  # frames of the performance
+  builtin: range_of_motion    # range_of_motion (needs >= 58 frames) | speech | none
+  # keyframes:                # optional {frame, field, weight}; see docs/expressions.md
+  #   - {frame: 0, field: jaw_drop, weight: 0}
+  #   - {frame: 30, field: jaw_drop, weight: 1}
+  heldout_frames: 90          # a speech-like performance, geometry only, for evaluation; 0 = none
+
+rig:
+  cameras: 4                  # 1 .. 16, on an arc in front of the face (two rows above 4)
+  width: 640                  # pixels (even)
+  height: 480
+  distance_mm: 500            # camera centre to the middle of the face
+  arc_degrees: 70             # the cameras' azimuths spread over this arc
+  elevation_degrees: 8        # rows above and below the horizontal (more than 4 cameras)
+  face_fill: 0.7              # fraction of the image height a 200 mm face spans
+  k1_max: 0.05                # radial lens distortion, each camera |k1| <= k1_max
+  k2_max: 0.01
+
+render:
+  supersample: 2              # antialiasing, samples per pixel and axis (1 .. 4)
+
+appearance:
+  texture_size: 2048          # albedo texture, texels per side
+  noise_sigma: 1.0            # sensor noise, grey levels
+  exposure_stops: 0.25        # cameras' exposures differ by up to this many stops
+
+calibration:
+  frames: 50                  # ChArUco board poses in the calibration take (0 = no take)
+  squares_x: 7
+  squares_y: 5
+  square_mm: 30
+  marker_mm: 22
+  dictionary: DICT_5X5_100
+
+sync:
+  flash: true                 # a bright frame at a known time; cameras start at offsets
+  lead_in_frames: 8           # rest face before the performance starts
+  flash_frame: 4              # global frame of the flash (> max_offset_frames, < lead_in_frames)
+  max_offset_frames: 3        # each camera starts 0 .. max_offset_frames frames late
+  flash_gain: 3.0             # exposure multiplier of the flash frame
+
+video:
+  codec: ffv1                 # ffv1 (lossless) | mjpg (lossy, FFmpeg's default quality)
+  fps: 30
