@@ -28,6 +28,7 @@
 #include "core/log.h"
 #include "core/mesh_io.h"
 #include "core/sequence.h"
+#include "core/yaml_config.h"
 
 namespace facecap {
 
@@ -136,93 +137,22 @@ std::vector<int> SynthStartOffsets(const SynthOptions& options, int take) {
 // ---------------------------------------------------------------------------------------------
 // Config file
 
-namespace {
-
-class ConfigReader {
- public:
-  explicit ConfigReader(std::string path) : path_(std::move(path)) {}
-
-  [[noreturn]] void Fail(const YAML::Node& node, const std::string& key,
-                         const std::string& message) const {
-    const int line = node.Mark().line >= 0 ? node.Mark().line + 1 : 0;
-    throw InvalidInput(path_ + ":" + std::to_string(line) + ": " + key + ": " + message);
-  }
-
-  // Checks that `map` is a map whose keys are all in `known`.
-  void Keys(const YAML::Node& map, const std::string& section,
-            const std::set<std::string>& known) const {
-    if (!map.IsMap()) Fail(map, section, "expected a map of keys");
-    for (const auto& item : map) {
-      const std::string key = item.first.as<std::string>();
-      if (!known.count(key)) {
-        std::string list;
-        for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
-        Fail(item.first, Name(section, key), "unknown key (known: " + list + ")");
-      }
-    }
-  }
-
-  template <typename T>
-  void Get(const YAML::Node& map, const std::string& section, const std::string& key,
-           T* value) const {
-    const YAML::Node node = map[key];
-    if (!node) return;
-    try {
-      if constexpr (std::is_same_v<T, bool>) {
-        *value = node.as<bool>();
-      } else if constexpr (std::is_integral_v<T>) {
-        const double d = node.as<double>();
-        if (d != std::floor(d)) throw YAML::BadConversion(node.Mark());
-        if (d < 0 && std::is_unsigned_v<T>) throw YAML::BadConversion(node.Mark());
-        *value = static_cast<T>(node.as<long long>());
-      } else {
-        *value = node.as<T>();
-      }
-    } catch (const YAML::Exception&) {
-      const char* type = std::is_same_v<T, bool>       ? "true or false"
-                         : std::is_unsigned_v<T>       ? "a non-negative whole number"
-                         : std::is_integral_v<T>       ? "a whole number"
-                         : std::is_floating_point_v<T> ? "a number"
-                                                       : "a string";
-      Fail(node, Name(section, key), std::string("expected ") + type);
-    }
-  }
-
-  static std::string Name(const std::string& section, const std::string& key) {
-    return section.empty() ? key : section + "." + key;
-  }
-
- private:
-  std::string path_;
-};
-
-}  // namespace
-
 SynthOptions LoadSynthConfig(const std::string& path, const SynthOptions& defaults) {
-  std::ifstream file(path);
-  if (!file) throw IoError("cannot read synth config " + path);
-  std::stringstream text;
-  text << file.rdbuf();
-  YAML::Node root;
-  try {
-    root = YAML::Load(text.str());
-  } catch (const YAML::Exception& e) {
-    throw InvalidInput(path + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + e.msg);
-  }
+  const YamlConfig r(path);
+  const YAML::Node& root = r.root();
   SynthOptions o = defaults;
   if (root.IsNull()) return o;
-  const ConfigReader r(path);
-  r.Keys(root, "", {"seed", "face", "performance", "rig", "render", "appearance", "calibration",
+  r.CheckKeys(root, "", {"seed", "face", "performance", "rig", "render", "appearance", "calibration",
                     "sync", "video"});
   r.Get(root, "", "seed", &o.seed);
   if (const YAML::Node s = root["face"]) {
-    r.Keys(s, "face", {"vertices", "relief_mm_min", "relief_mm_max"});
+    r.CheckKeys(s, "face", {"vertices", "relief_mm_min", "relief_mm_max"});
     r.Get(s, "face", "vertices", &o.vertices);
     r.Get(s, "face", "relief_mm_min", &o.relief_mm_min);
     r.Get(s, "face", "relief_mm_max", &o.relief_mm_max);
   }
   if (const YAML::Node s = root["performance"]) {
-    r.Keys(s, "performance", {"frames", "heldout_frames", "builtin", "keyframes", "seed", "name"});
+    r.CheckKeys(s, "performance", {"frames", "heldout_frames", "builtin", "keyframes", "seed", "name"});
     r.Get(s, "performance", "frames", &o.frames);
     r.Get(s, "performance", "heldout_frames", &o.heldout_frames);
     // The timeline keys go to ParseTimeline (capture/expressions.h), which checks them.
@@ -238,7 +168,7 @@ SynthOptions LoadSynthConfig(const std::string& path, const SynthOptions& defaul
     }
   }
   if (const YAML::Node s = root["rig"]) {
-    r.Keys(s, "rig", {"cameras", "width", "height", "distance_mm", "arc_degrees",
+    r.CheckKeys(s, "rig", {"cameras", "width", "height", "distance_mm", "arc_degrees",
                       "elevation_degrees", "face_fill", "k1_max", "k2_max"});
     r.Get(s, "rig", "cameras", &o.rig.camera_count);
     r.Get(s, "rig", "width", &o.rig.width);
@@ -251,17 +181,17 @@ SynthOptions LoadSynthConfig(const std::string& path, const SynthOptions& defaul
     r.Get(s, "rig", "k2_max", &o.rig.k2_max);
   }
   if (const YAML::Node s = root["render"]) {
-    r.Keys(s, "render", {"supersample"});
+    r.CheckKeys(s, "render", {"supersample"});
     r.Get(s, "render", "supersample", &o.supersample);
   }
   if (const YAML::Node s = root["appearance"]) {
-    r.Keys(s, "appearance", {"texture_size", "noise_sigma", "exposure_stops"});
+    r.CheckKeys(s, "appearance", {"texture_size", "noise_sigma", "exposure_stops"});
     r.Get(s, "appearance", "texture_size", &o.texture_size);
     r.Get(s, "appearance", "noise_sigma", &o.noise_sigma);
     r.Get(s, "appearance", "exposure_stops", &o.exposure_stops);
   }
   if (const YAML::Node s = root["calibration"]) {
-    r.Keys(s, "calibration",
+    r.CheckKeys(s, "calibration",
            {"frames", "squares_x", "squares_y", "square_mm", "marker_mm", "dictionary"});
     r.Get(s, "calibration", "frames", &o.calibration_frames);
     r.Get(s, "calibration", "squares_x", &o.board.squares_x);
@@ -271,7 +201,7 @@ SynthOptions LoadSynthConfig(const std::string& path, const SynthOptions& defaul
     r.Get(s, "calibration", "dictionary", &o.board.dictionary);
   }
   if (const YAML::Node s = root["sync"]) {
-    r.Keys(s, "sync",
+    r.CheckKeys(s, "sync",
            {"flash", "lead_in_frames", "flash_frame", "max_offset_frames", "flash_gain"});
     r.Get(s, "sync", "flash", &o.flash);
     r.Get(s, "sync", "lead_in_frames", &o.lead_in_frames);
@@ -280,7 +210,7 @@ SynthOptions LoadSynthConfig(const std::string& path, const SynthOptions& defaul
     r.Get(s, "sync", "flash_gain", &o.flash_gain);
   }
   if (const YAML::Node s = root["video"]) {
-    r.Keys(s, "video", {"codec", "fps"});
+    r.CheckKeys(s, "video", {"codec", "fps"});
     std::string codec = ToString(o.codec);
     r.Get(s, "video", "codec", &codec);
     try {

@@ -15,10 +15,11 @@ add_library(facecap_core
   rigid.cc
   sequence.cc
   synthetic_surfaces.cc
+  yaml_config.cc
 )
 target_include_directories(facecap_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(facecap_core PRIVATE FACECAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_compile_definitions(facecap_core PUBLIC _USE_MATH_DEFINES)
 target_link_libraries(facecap_core
-  PUBLIC Eigen3::Eigen OpenMeshCore
-  PRIVATE TBB::tbb PNG::PNG yaml-cpp nlohmann_json::nlohmann_json facecap_warnings)
+  PUBLIC Eigen3::Eigen OpenMeshCore yaml-cpp
+  PRIVATE TBB::tbb PNG::PNG nlohmann_json::nlohmann_json facecap_warnings)
