@@ -3,11 +3,14 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d aruco videoio)
 
 add_library(facecap_capture
   appearance.cc
+  calibration.cc
   camera_rig.cc
   canonical_face.cc
   charuco_board.cc
   expressions.cc
   rig_renderer.cc
+  session.cc
+  sync.cc
   synth_session.cc
   video.cc
 )

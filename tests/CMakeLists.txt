@@ -56,3 +56,5 @@ facecap_add_test(synth_session_test capture/synth_session_test.cc LIBS facecap_c
 find_package(dlib REQUIRED)
 facecap_add_test(synth_dlib_test capture/synth_dlib_test.cc LIBS facecap_capture dlib::dlib)
 facecap_add_test(synth_cli_test app/synth_cli_test.cc LIBS facecap_capture)
+facecap_add_test(sync_test capture/sync_test.cc LIBS facecap_capture nlohmann_json::nlohmann_json)
+facecap_add_test(calibration_test capture/calibration_test.cc LIBS facecap_capture)
