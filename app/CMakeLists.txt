@@ -1,5 +1,6 @@
 add_executable(facecap
   main.cc
+  command_capture.cc
   command_curvature.cc
   command_demo.cc
   command_select.cc

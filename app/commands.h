@@ -3,6 +3,7 @@
 
 namespace facecap {
 
+int RunCaptureCommand(int argc, char** argv);
 int RunCurvatureCommand(int argc, char** argv);
 int RunDemoCommand(int argc, char** argv);
 int RunSelectCommand(int argc, char** argv);

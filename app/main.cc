@@ -19,6 +19,8 @@ struct Command {
 const Command kCommands[] = {
     {"demo", facecap::RunDemoCommand,
      "generate a face-like surface, estimate its curvature, print a summary"},
+    {"capture", facecap::RunCaptureCommand,
+     "check a session's videos, synchronize the cameras, calibrate the rig"},
     {"curvature", facecap::RunCurvatureCommand,
      "per-vertex curvature (H, K, k1, k2) of a PLY/OBJ mesh over adaptive N-ring patches"},
     {"select", facecap::RunSelectCommand,

@@ -4,6 +4,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d aruco videoio)
 add_library(facecap_capture
   appearance.cc
   calibration.cc
+  capture_stage.cc
   camera_rig.cc
   canonical_face.cc
   charuco_board.cc

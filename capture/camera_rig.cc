@@ -209,6 +209,7 @@ void WriteRigYaml(const std::string& path, const CameraRig& rig) {
       fs << "distortion" << ToMat(camera.distortion.transpose());
       fs << "R" << ToMat(camera.R);
       fs << "t" << ToMat(camera.t);
+      if (camera.reprojection_rms_px >= 0) fs << "reprojection_rms_px" << camera.reprojection_rms_px;
       fs << "}";
     }
     fs << "]";
@@ -268,6 +269,13 @@ CameraRig ReadRigYaml(const std::string& path) {
       camera.R = ReadMatrix(node, "R", {{3, 3}}, where);
       const Eigen::MatrixXd t = ReadMatrix(node, "t", {{3, 1}, {1, 3}}, where);
       for (int i = 0; i < 3; ++i) camera.t[i] = t(t.rows() == 1 ? 0 : i, t.rows() == 1 ? i : 0);
+      const cv::FileNode rms = node["reprojection_rms_px"];
+      if (!rms.empty()) {
+        if (!rms.isReal() && !rms.isInt()) {
+          throw InvalidInput(where + ": reprojection_rms_px must be a number");
+        }
+        camera.reprojection_rms_px = static_cast<double>(rms);
+      }
       try {
         camera.Check();
       } catch (const InvalidInput& e) {

@@ -23,6 +23,7 @@
 //       distortion: !!opencv-matrix   1 x 5 doubles (5 x 1 accepted), k1 k2 p1 p2 k3
 //       R: !!opencv-matrix       3 x 3 doubles, rotation of cam_from_world
 //       t: !!opencv-matrix       3 x 1 doubles (1 x 3 accepted), translation of cam_from_world, mm
+//       reprojection_rms_px: 0.1 optional: the calibration's reprojection RMS of this camera
 //
 // x_cam = R x_world + t; the camera centre in the world is -R^T t.
 #pragma once
@@ -50,6 +51,9 @@ struct Camera {
   // cam_from_world: x_cam = R x_world + t (R a rotation, t in millimetres).
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  // The reprojection RMS of the calibration that produced the camera, px (rig.yaml's optional
+  // reprojection_rms_px; negative = not calibrated here, e.g. the synthetic truth).
+  double reprojection_rms_px = -1.0;
 
   // A world point in the camera frame (millimetres).
   Eigen::Vector3d PointInCamera(const Eigen::Vector3d& point_in_world) const {
