@@ -41,6 +41,7 @@
 #include <string>
 #include <vector>
 
+#include "benchmarks/measure.h"
 #include "core/curvature.h"
 #include "core/error.h"
 #include "core/geometry.h"
@@ -61,26 +62,6 @@ constexpr int kRuns = 3;
 
 double SecondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
-}
-
-double Median(std::vector<double> values) {
-  std::sort(values.begin(), values.end());
-  return values[values.size() / 2];
-}
-
-// User + system CPU time of the process: CPU / wall over a timed section shows how many cores
-// it really had (the cores are shared with other work).
-double ProcessCpuSeconds() {
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  return usage.ru_utime.tv_sec + usage.ru_stime.tv_sec +
-         1e-6 * (usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
-}
-
-double PeakRssMb() {
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  return usage.ru_maxrss / 1024.0;  // ru_maxrss is in KiB on Linux
 }
 
 std::string Format(const char* format, double value) {
@@ -187,7 +168,7 @@ FacecapRun TimeFacecap(const Triangles& triangles, const CurvatureNeighbourhoods
                        const PositionsD& positions, const CurvatureOptions& options, int threads) {
   FacecapRun run;
   std::vector<double> times;
-  const double cpu_start = ProcessCpuSeconds();
+  const double cpu_start = facecap::bench::CpuSeconds();
   WithThreads(threads, [&] {
     for (int r = 0; r < kRuns; ++r) {
       const Clock::time_point start = Clock::now();
@@ -197,10 +178,10 @@ FacecapRun TimeFacecap(const Triangles& triangles, const CurvatureNeighbourhoods
       run.curvatures = std::move(curvatures);
     }
   });
-  run.seconds = Median(times);
+  run.seconds = facecap::bench::Median(times);
   double wall = 0.0;
   for (const double t : times) wall += t;
-  const double cpu = ProcessCpuSeconds() - cpu_start;
+  const double cpu = facecap::bench::CpuSeconds() - cpu_start;
   run.cpu_seconds = cpu / kRuns;
   run.cores_used = cpu / wall;
   return run;
@@ -231,7 +212,7 @@ CgalRun TimeCgal(const CurvatureNeighbourhoods& neighbourhoods, const PositionsD
   for (int v = 0; v < n; v += stride) run.vertices.push_back(v);
   std::vector<double> times;
   std::vector<Kernel::Point_3> points;
-  const double cpu_start = ProcessCpuSeconds();
+  const double cpu_start = facecap::bench::CpuSeconds();
   for (int r = 0; r < runs; ++r) {
     run.too_small = 0;
     const Clock::time_point start = Clock::now();
@@ -261,10 +242,10 @@ CgalRun TimeCgal(const CurvatureNeighbourhoods& neighbourhoods, const PositionsD
     }
     times.push_back(SecondsSince(start));
   }
-  run.seconds = Median(times);
+  run.seconds = facecap::bench::Median(times);
   double wall = 0.0;
   for (const double t : times) wall += t;
-  const double cpu = ProcessCpuSeconds() - cpu_start;
+  const double cpu = facecap::bench::CpuSeconds() - cpu_start;
   run.cpu_seconds = cpu / runs;
   run.cores_used = cpu / wall;
   return run;
@@ -324,7 +305,7 @@ void RunCase(const BenchmarkCase& c, Report* report) {
   Clock::time_point start = Clock::now();
   const VertexAdjacency adjacency = BuildAdjacency(c.mesh);
   const double adjacency_seconds = SecondsSince(start);
-  const double rss_before_build = PeakRssMb();
+  const double rss_before_build = facecap::bench::PeakRssMb();
   const TimedNeighbourhoods built =
       BuildTimed(c.mesh, adjacency, positions, c.mm_per_unit, c.options);
   const CurvatureNeighbourhoods& neighbourhoods = built.neighbourhoods;
@@ -351,7 +332,7 @@ void RunCase(const BenchmarkCase& c, Report* report) {
   nrow.adjacency_seconds = adjacency_seconds;
   nrow.build_seconds = built.seconds;
   nrow.memory_mb = neighbourhoods.MemoryBytes() / 1e6;
-  nrow.rss_rise_mb = PeakRssMb() - rss_before_build;
+  nrow.rss_rise_mb = facecap::bench::PeakRssMb() - rss_before_build;
   std::fprintf(stderr, "  neighbourhoods: %.3f s, %.1f MB, mean rings %.2f, mean patch %.1f\n",
                built.seconds, nrow.memory_mb, nrow.mean_rings, nrow.mean_patch);
 
@@ -460,7 +441,7 @@ void RunCase(const BenchmarkCase& c, Report* report) {
     PrintRowProgress(same);
     report->curvature.push_back(same);
   }
-  nrow.peak_rss_mb = PeakRssMb();
+  nrow.peak_rss_mb = facecap::bench::PeakRssMb();
   report->neighbourhoods.push_back(nrow);
 }
 
@@ -498,7 +479,7 @@ void PrintReport(const Report& report) {
     std::printf("\nNotes:\n");
     for (const std::string& note : report.notes) std::printf("- %s\n", note.c_str());
   }
-  std::printf("\nPeak RSS: %.0f MB\n", PeakRssMb());
+  std::printf("\nPeak RSS: %.0f MB\n", facecap::bench::PeakRssMb());
 }
 
 // Sets a patch that never binds and max_rings, for the analytic meshes in mesh units.

@@ -17,35 +17,12 @@
 #include <string>
 #include <vector>
 
+#include "benchmarks/measure.h"
 #include "core/landmarks_file.h"
 #include "core/log.h"
 #include "core/mesh_io.h"
 #include "core/synthetic_surfaces.h"
 #include "select/select_stage.h"
-
-namespace {
-
-double PeakRssGb() {
-  struct rusage usage;
-  getrusage(RUSAGE_SELF, &usage);
-  return usage.ru_maxrss / 1024.0 / 1024.0;  // ru_maxrss is in KB on Linux
-}
-
-// CPU seconds (user + system) of this process so far: less sensitive than wall time to other
-// work on a shared machine.
-double CpuSeconds() {
-  struct rusage usage;
-  getrusage(RUSAGE_SELF, &usage);
-  return usage.ru_utime.tv_sec + usage.ru_stime.tv_sec +
-         1e-6 * (usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
-}
-
-double Median(std::vector<double> x) {
-  std::sort(x.begin(), x.end());
-  return x[x.size() / 2];
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   bool quick = false;
@@ -101,10 +78,10 @@ int main(int argc, char** argv) {
       job.selection.num_points = 1000;
       job.out_dir = dir + "/out";
       facecap::Stopwatch watch;
-      const double cpu_before = CpuSeconds();
+      const double cpu_before = facecap::bench::CpuSeconds();
       const facecap::SelectResult r = facecap::ComputeSelection(job);
       total.push_back(watch.Seconds());
-      cpu.push_back(CpuSeconds() - cpu_before);
+      cpu.push_back(facecap::bench::CpuSeconds() - cpu_before);
       read.push_back(r.seconds_read);
       analysis.push_back(r.seconds_analysis);
       refine.push_back(r.seconds_refine);
@@ -112,8 +89,8 @@ int main(int argc, char** argv) {
       segments = r.segments.num_segments();
     }
     std::printf("| %d | %d | 1000 | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %d | %.2f |\n",
-                vertices, frames, Median(read), Median(analysis), Median(refine), Median(select),
-                Median(total), Median(cpu), segments, PeakRssGb());
+                vertices, frames, facecap::bench::Median(read), facecap::bench::Median(analysis), facecap::bench::Median(refine), facecap::bench::Median(select),
+                facecap::bench::Median(total), facecap::bench::Median(cpu), segments, (facecap::bench::PeakRssMb() / 1024.0));
     std::fflush(stdout);
   }
   std::filesystem::remove_all(dir);

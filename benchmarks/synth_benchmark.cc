@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "benchmarks/measure.h"
 #include "capture/appearance.h"
 #include "capture/canonical_face.h"
 #include "capture/charuco_board.h"
@@ -25,22 +26,6 @@
 #include "capture/video.h"
 #include "core/geometry.h"
 #include "core/log.h"
-
-namespace {
-
-double CpuSeconds() {
-  struct rusage usage;
-  getrusage(RUSAGE_SELF, &usage);
-  return usage.ru_utime.tv_sec + usage.ru_stime.tv_sec +
-         1e-6 * (usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
-}
-
-double Median(std::vector<double> x) {
-  std::sort(x.begin(), x.end());
-  return x[x.size() / 2];
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   using namespace facecap;
@@ -83,10 +68,10 @@ int main(int argc, char** argv) {
     Image image;
     for (int i = 0; i < 12; ++i) {
       const Stopwatch watch;
-      const double cpu = CpuSeconds();
+      const double cpu = facecap::bench::CpuSeconds();
       image = renderer.Render(i % rig_options.camera_count, mesh, texture, {1.0, 1.0, 7}).image;
       render_wall.push_back(watch.Seconds());
-      render_cpu.push_back(CpuSeconds() - cpu);
+      render_cpu.push_back(facecap::bench::CpuSeconds() - cpu);
     }
     // The calibration board, posed as in the middle of its trajectory.
     const CharucoBoard board(options.board);
@@ -97,13 +82,13 @@ int main(int argc, char** argv) {
     for (int i = 0; i < 12; ++i) {
       const TexturedMesh sheet = board.Mesh(trajectory[(i * 7) % trajectory.size()]);
       const Stopwatch watch;
-      const double cpu = CpuSeconds();
+      const double cpu = facecap::bench::CpuSeconds();
       renderer.Render(i % rig_options.camera_count, sheet, board.texture(), {1.0, 1.0, 7});
       board_wall.push_back(watch.Seconds());
-      board_cpu.push_back(CpuSeconds() - cpu);
+      board_cpu.push_back(facecap::bench::CpuSeconds() - cpu);
     }
     std::printf("per board image: render %.3f s wall / %.3f CPU-s (medians of 12)\n",
-                Median(board_wall), Median(board_cpu));
+                facecap::bench::Median(board_wall), facecap::bench::Median(board_cpu));
     VideoWriter writer(root + "/encode.avi", image.width, image.height, 30.0);
     for (int i = 0; i < 12; ++i) {
       const Stopwatch watch;
@@ -114,7 +99,7 @@ int main(int argc, char** argv) {
     std::printf("per image (%dx%d, %d vertices, supersample %d): render %.3f s wall / %.3f CPU-s, "
                 "FFV1 encode %.4f s (medians of 12)\n",
                 image.width, image.height, static_cast<int>(face.mesh.n_vertices()),
-                options.supersample, Median(render_wall), Median(render_cpu), Median(encode_wall));
+                options.supersample, facecap::bench::Median(render_wall), facecap::bench::Median(render_cpu), facecap::bench::Median(encode_wall));
   }
 
   std::vector<double> total, cpu, face, texture, perform, videos, calibration, truth;
@@ -141,7 +126,7 @@ int main(int argc, char** argv) {
   std::printf("median of %d runs: total %.1f s wall (%.1f CPU-s; goal <= 60 s): face %.1f s, "
               "texture %.1f s, performance %.1f s, face videos %.1f s, calibration videos %.1f s, "
               "ground truth %.1f s\n",
-              runs, Median(total), Median(cpu), Median(face), Median(texture), Median(perform),
-              Median(videos), Median(calibration), Median(truth));
+              runs, facecap::bench::Median(total), facecap::bench::Median(cpu), facecap::bench::Median(face), facecap::bench::Median(texture), facecap::bench::Median(perform),
+              facecap::bench::Median(videos), facecap::bench::Median(calibration), facecap::bench::Median(truth));
   return 0;
 }

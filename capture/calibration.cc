@@ -46,32 +46,6 @@ std::string Figure(double value, int decimals = 3) {
   return out.str();
 }
 
-// OpenCV's predefined dictionaries by the names CharucoBoardOptions::dictionary accepts (that
-// Check() has validated the name).
-int DictionaryId(const std::string& name) {
-  static const std::map<std::string, int> ids = {
-      {"DICT_4X4_50", cv::aruco::DICT_4X4_50},
-      {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
-      {"DICT_4X4_250", cv::aruco::DICT_4X4_250},
-      {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000},
-      {"DICT_5X5_50", cv::aruco::DICT_5X5_50},
-      {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
-      {"DICT_5X5_250", cv::aruco::DICT_5X5_250},
-      {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000},
-      {"DICT_6X6_50", cv::aruco::DICT_6X6_50},
-      {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
-      {"DICT_6X6_250", cv::aruco::DICT_6X6_250},
-      {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000},
-      {"DICT_7X7_50", cv::aruco::DICT_7X7_50},
-      {"DICT_7X7_100", cv::aruco::DICT_7X7_100},
-      {"DICT_7X7_250", cv::aruco::DICT_7X7_250},
-      {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000},
-      {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL},
-  };
-  const auto it = ids.find(name);
-  if (it == ids.end()) throw InvalidInput("unknown ArUco dictionary " + name);
-  return it->second;
-}
 
 void CheckImage(const Image& image, const std::string& what) {
   if (image.width <= 0 || image.height <= 0) throw InvalidInput(what + " is empty");
@@ -92,7 +66,7 @@ std::vector<CharucoCorner> Detect(const Image& image, const CharucoBoard& board,
 
   const CharucoBoardOptions& o = board.options();
   const cv::Ptr<cv::aruco::Dictionary> dictionary =
-      cv::aruco::getPredefinedDictionary(DictionaryId(o.dictionary));
+      cv::aruco::getPredefinedDictionary(ArucoDictionaryId(o.dictionary));
   const cv::Ptr<cv::aruco::CharucoBoard> cv_board =
       cv::aruco::CharucoBoard::create(o.squares_x, o.squares_y, static_cast<float>(o.square_mm),
                                       static_cast<float>(o.marker_mm), dictionary);

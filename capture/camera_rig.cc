@@ -215,13 +215,7 @@ void WriteRigYaml(const std::string& path, const CameraRig& rig) {
     fs << "]";
     text = fs.releaseAndGetString();
   }
-  WriteAtomically(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out) throw IoError("cannot write " + tmp);
-    out << text;
-    out.close();
-    if (!out) throw IoError("cannot write " + tmp);
-  });
+  WriteTextAtomically(path, text);
 }
 
 CameraRig ReadRigYaml(const std::string& path) {

@@ -176,11 +176,7 @@ Image CalibrationPicture(const std::vector<Image>& views, const std::vector<Came
 }
 
 void WriteJsonFile(const std::string& path, const nlohmann::json& j) {
-  WriteAtomically(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp);
-    out << j.dump(2) << "\n";
-    if (!out) throw IoError("cannot write " + path);
-  });
+  WriteTextAtomically(path, j.dump(2) + "\n");
 }
 
 }  // namespace

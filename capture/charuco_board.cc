@@ -46,6 +46,12 @@ int SquareTexels(const CharucoBoardOptions& o) {
 
 }  // namespace
 
+int ArucoDictionaryId(const std::string& name) {
+  const auto it = Dictionaries().find(name);
+  if (it == Dictionaries().end()) throw InvalidInput("unknown ArUco dictionary " + name);
+  return it->second;
+}
+
 void CharucoBoardOptions::Check() const {
   auto fail = [](const std::string& what) { throw InvalidInput("ChArUco board option " + what); };
   if (squares_x < 3 || squares_x > 30 || squares_y < 3 || squares_y > 30) {

@@ -45,6 +45,10 @@ struct CharucoBoardOptions {
   void Check() const;
 };
 
+// OpenCV's id (cv::aruco::PREDEFINED_DICTIONARY_NAME) of a dictionary named as in
+// CharucoBoardOptions::dictionary; throws InvalidInput for an unknown name.
+int ArucoDictionaryId(const std::string& name);
+
 // The board, its texture and its geometry.
 class CharucoBoard {
  public:

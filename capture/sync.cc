@@ -248,11 +248,7 @@ void WriteSyncJson(const std::string& path, const SessionSync& sync) {
   nlohmann::json j;
   j["face"] = ToJson(sync.face);
   if (sync.calibration) j["calibration"] = ToJson(*sync.calibration);
-  WriteAtomically(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp);
-    out << j.dump(2) << "\n";
-    if (!out) throw IoError("cannot write " + path);
-  });
+  WriteTextAtomically(path, j.dump(2) + "\n");
 }
 
 SessionSync ReadSyncJson(const std::string& path) {

@@ -335,11 +335,7 @@ nlohmann::json TimelineJson(const Timeline& timeline) {
 }
 
 void WriteJson(const std::string& path, const nlohmann::json& j) {
-  WriteAtomically(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp);
-    out << j.dump(2) << "\n";
-    if (!out) throw IoError("cannot write " + path);
-  });
+  WriteTextAtomically(path, j.dump(2) + "\n");
 }
 
 // The session config the later stages read.
@@ -390,11 +386,7 @@ void WriteSessionYaml(const std::string& path, const SynthOptions& o, const Came
   e << YAML::EndMap;
   e << YAML::Key << "ground_truth" << YAML::Value << "ground_truth";
   e << YAML::EndMap;
-  WriteAtomically(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp);
-    out << e.c_str() << "\n";
-    if (!out) throw IoError("cannot write " + path);
-  });
+  WriteTextAtomically(path, std::string(e.c_str()) + "\n");
 }
 
 // Removes a folder on destruction unless released.

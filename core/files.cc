@@ -6,6 +6,7 @@
 #include <atomic>
 #include <cctype>
 #include <filesystem>
+#include <fstream>
 #include <system_error>
 
 #include "core/error.h"
@@ -55,6 +56,15 @@ std::string FileExtension(const std::string& path) {
 bool FileExists(const std::string& path) {
   std::error_code ec;
   return fs::is_regular_file(path, ec);
+}
+
+void WriteTextAtomically(const std::string& path, const std::string& text) {
+  WriteAtomically(path, [&](const std::string& tmp) {
+    std::ofstream out(tmp, std::ios::binary);
+    out << text;
+    out.close();
+    if (!out) throw IoError("cannot write " + path);
+  });
 }
 
 }  // namespace facecap

@@ -16,6 +16,9 @@ std::string TemporaryPathFor(const std::string& path);
 // Throws IoError when the folder does not exist or the rename fails.
 void WriteAtomically(const std::string& path, const std::function<void(const std::string&)>& write);
 
+// Writes `text` to `path` atomically (WriteAtomically). Throws IoError.
+void WriteTextAtomically(const std::string& path, const std::string& text);
+
 // Lowercase extension without the dot ("PLY" -> "ply"); empty when there is none.
 std::string FileExtension(const std::string& path);
 
