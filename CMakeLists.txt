@@ -39,6 +39,7 @@ find_package(CLI11 REQUIRED)
 
 add_subdirectory(core)
 add_subdirectory(capture)
+add_subdirectory(reconstruct)
 add_subdirectory(select)
 add_subdirectory(app)
 

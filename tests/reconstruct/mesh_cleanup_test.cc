@@ -1,0 +1,523 @@
+// Mesh cleanup on a synthetic Poisson-like mesh whose truth is known: the face (the canonical face
+// refined to ~50 k vertices) sewn along its outline to a bag of spurious surface that first
+// continues the face outwards (1 mm, then 4 mm beyond the outline) and then closes behind the head,
+// plus a separate closed hull around the head, small floating components near the skin, and
+// non-manifold bits (a fin on an interior edge, a triangle stuck on with the wrong orientation, a
+// fan touching the outline at one vertex), read from a PLY file as a Poisson mesher would write it.
+// The supporting points are the face's vertices with 0.1 mm of noise plus outliers. What remains
+// must be the face: one manifold component with one boundary, within max_distance_mm of the truth,
+// covering all of it, at the target vertex count.
+#include "reconstruct/mesh_cleanup.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <nanoflann.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "capture/canonical_face.h"
+#include "core/error.h"
+#include "core/geometry.h"
+#include "core/log.h"
+#include "core/mesh_check.h"
+#include "core/mesh_io.h"
+#include "core/synthetic_surfaces.h"
+#include "tests/support/temp_dir.h"
+
+namespace facecap {
+namespace {
+
+// A triangle soup written as an ASCII PLY, so that the reader meets the non-manifold bits the
+// way it meets them in a mesher's output.
+struct Soup {
+  std::vector<Eigen::Vector3d> points;
+  std::vector<std::array<int, 3>> triangles;
+
+  int AddPoint(const Eigen::Vector3d& p) {
+    points.push_back(p);
+    return static_cast<int>(points.size()) - 1;
+  }
+  // Appends a mesh, moved by `offset`; returns the index of its first vertex.
+  int AddMesh(const Mesh& mesh, const Eigen::Vector3d& offset = Eigen::Vector3d::Zero()) {
+    const int base = static_cast<int>(points.size());
+    for (const auto vh : mesh.vertices()) points.push_back(mesh.point(vh) + offset);
+    const Triangles t = MeshTriangles(mesh);
+    for (Eigen::Index f = 0; f < t.rows(); ++f) {
+      triangles.push_back({base + t(f, 0), base + t(f, 1), base + t(f, 2)});
+    }
+    return base;
+  }
+  void WritePly(const std::string& path) const {
+    std::ofstream out(path);
+    out << "ply\nformat ascii 1.0\nelement vertex " << points.size()
+        << "\nproperty double x\nproperty double y\nproperty double z\nelement face "
+        << triangles.size() << "\nproperty list uchar int vertex_indices\nend_header\n";
+    out.precision(17);
+    for (const auto& p : points) out << p.x() << " " << p.y() << " " << p.z() << "\n";
+    for (const auto& t : triangles) out << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
+  }
+};
+
+// The closest point of triangle abc to p (Ericson, Real-Time Collision Detection, 5.1.5).
+Eigen::Vector3d ClosestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                                       const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return a;
+  const Eigen::Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + d1 / (d1 - d3) * ab;
+  const Eigen::Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + d2 / (d2 - d6) * ac;
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+    return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b);
+  }
+  const double denom = 1.0 / (va + vb + vc);
+  return a + ab * (vb * denom) + ac * (vc * denom);
+}
+
+// Distance from points to a triangle mesh's surface: exact distance to the triangles whose
+// centroids are among the 24 nearest to the point (triangles of about 1 mm: the nearest surface
+// point is always among them).
+class SurfaceDistance {
+ public:
+  explicit SurfaceDistance(const Mesh& mesh)
+      : positions_(MeshPositions(mesh)),
+        triangles_(MeshTriangles(mesh)),
+        centroids_(triangles_.rows(), 3),
+        cloud_{centroids_},
+        tree_(3, cloud_,
+              nanoflann::KDTreeSingleIndexAdaptorParams(
+                  10, nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex)) {
+    for (Eigen::Index f = 0; f < triangles_.rows(); ++f) {
+      centroids_.row(f) = (positions_.row(triangles_(f, 0)) + positions_.row(triangles_(f, 1)) +
+                           positions_.row(triangles_(f, 2))) /
+                          3.0;
+    }
+    tree_.buildIndex();
+  }
+  double operator()(const Eigen::Vector3d& p) const {
+    constexpr size_t kCandidates = 24;
+    size_t index[kCandidates];
+    double squared[kCandidates];
+    const size_t found = tree_.knnSearch(p.data(), kCandidates, index, squared);
+    double best = std::numeric_limits<double>::infinity();
+    for (size_t i = 0; i < found; ++i) {
+      const auto t = triangles_.row(static_cast<Eigen::Index>(index[i]));
+      const Eigen::Vector3d q = ClosestPointOnTriangle(p, positions_.row(t(0)).transpose(),
+                                                       positions_.row(t(1)).transpose(),
+                                                       positions_.row(t(2)).transpose());
+      best = std::min(best, (q - p).norm());
+    }
+    return best;
+  }
+
+ private:
+  struct Cloud {
+    const PositionsD& points;
+    size_t kdtree_get_point_count() const { return static_cast<size_t>(points.rows()); }
+    double kdtree_get_pt(size_t i, size_t d) const {
+      return points(static_cast<Eigen::Index>(i), d);
+    }
+    template <class Box>
+    bool kdtree_get_bbox(Box&) const {
+      return false;
+    }
+  };
+  PositionsD positions_;
+  Triangles triangles_;
+  PositionsD centroids_;
+  Cloud cloud_;
+  nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>, Cloud, 3, size_t>
+      tree_;
+};
+
+double Quantile(std::vector<double> values, double q) {
+  const size_t k = std::min(values.size() - 1, static_cast<size_t>(q * values.size()));
+  std::nth_element(values.begin(), values.begin() + k, values.end());
+  return values[k];
+}
+
+// Connected components through shared edges, and boundary loops.
+int ComponentCount(const Mesh& mesh) {
+  std::vector<int> seen(mesh.n_faces(), 0);
+  int components = 0;
+  for (const auto start : mesh.faces()) {
+    if (seen[start.idx()]) continue;
+    ++components;
+    std::vector<Mesh::FaceHandle> stack = {start};
+    seen[start.idx()] = 1;
+    while (!stack.empty()) {
+      const auto fh = stack.back();
+      stack.pop_back();
+      for (const auto g : mesh.ff_range(fh)) {
+        if (!seen[g.idx()]) {
+          seen[g.idx()] = 1;
+          stack.push_back(g);
+        }
+      }
+    }
+  }
+  return components;
+}
+
+int BoundaryLoopCount(const Mesh& mesh) {
+  std::vector<int> seen(mesh.n_halfedges(), 0);
+  int loops = 0;
+  for (const auto heh : mesh.halfedges()) {
+    if (!mesh.is_boundary(heh) || seen[heh.idx()]) continue;
+    ++loops;
+    auto h = heh;
+    do {
+      seen[h.idx()] = 1;
+      h = mesh.next_halfedge_handle(h);
+    } while (h != heh);
+  }
+  return loops;
+}
+
+// The vertices of the mesh's single boundary loop in order (the boundary halfedges' direction).
+std::vector<int> BoundaryLoop(const Mesh& mesh) {
+  for (const auto heh : mesh.halfedges()) {
+    if (!mesh.is_boundary(heh)) continue;
+    std::vector<int> loop;
+    auto h = heh;
+    do {
+      loop.push_back(mesh.from_vertex_handle(h).idx());
+      h = mesh.next_halfedge_handle(h);
+    } while (h != heh);
+    return loop;
+  }
+  return {};
+}
+
+class MeshCleanupTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    try {
+      const CanonicalFace face = LoadCanonicalFace();
+      truth_ = std::make_unique<Mesh>(RefineFace(face, 50000, 1).mesh);
+      BuildInput();
+    } catch (const Error& e) {
+      error_ = e.what();
+    }
+  }
+  static void TearDownTestSuite() {
+    truth_.reset();
+    input_.reset();
+  }
+  void SetUp() override { ASSERT_TRUE(error_.empty()) << error_; }
+
+  static void BuildInput() {
+    const Mesh& truth = *truth_;
+    const PositionsD positions = MeshPositions(truth);
+    const PositionsD normals = VertexNormals(MeshTriangles(truth), positions);
+    Soup soup;
+    soup.AddMesh(truth);  // vertex i of the soup is vertex i of the truth
+    truth_vertices_ = static_cast<int>(truth.n_vertices());
+
+    // The bag: rings beyond the outline, each a copy of the boundary loop moved outwards along
+    // the surface (1 mm and 4 mm: the first ring stays within max_distance_mm of the face's
+    // points, as Poisson's surface does right beyond the data), then backwards and inwards to a
+    // cap 160 mm behind the face. The boundary halfedges run b_i -> b_i+1 outside the face, so the
+    // bag's triangles use them in that direction and the whole is one closed, oriented surface.
+    const std::vector<int> loop = BoundaryLoop(truth);
+    boundary_vertices_ = static_cast<int>(loop.size());
+    const int m = static_cast<int>(loop.size());
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    for (int v : loop) centroid += positions.row(v).transpose();
+    centroid /= m;
+    std::vector<Eigen::Vector3d> outward(m);
+    for (int i = 0; i < m; ++i) {
+      const Eigen::Vector3d p = positions.row(loop[i]).transpose();
+      const Eigen::Vector3d tangent = positions.row(loop[(i + 1) % m]).transpose() -
+                                      positions.row(loop[(i + m - 1) % m]).transpose();
+      Eigen::Vector3d o = tangent.cross(normals.row(loop[i]).transpose()).normalized();
+      if (o.dot(p - centroid) < 0) o = -o;
+      outward[i] = o;
+    }
+    // A fan of two triangles touching the outline at one vertex only (from outside the face,
+    // within max_distance_mm): a non-manifold vertex. Written before the bag, so that the reader
+    // attaches it while the vertex is still on a boundary.
+    {
+      const int v = loop[m / 3];
+      const Eigen::Vector3d p = positions.row(v).transpose();
+      const Eigen::Vector3d o = outward[m / 3], n = normals.row(v).transpose();
+      const Eigen::Vector3d side = o.cross(n).normalized();
+      const int q1 = soup.AddPoint(p + 1.2 * o + 0.5 * side);
+      const int q2 = soup.AddPoint(p + 1.2 * o - 0.5 * side);
+      const int q3 = soup.AddPoint(p + 1.6 * o);
+      soup.triangles.push_back({v, q1, q3});
+      soup.triangles.push_back({v, q3, q2});
+    }
+    struct Ring {
+      double out_mm, back_mm, shrink;
+    };
+    const std::vector<Ring> rings = {{1.0, 0.0, 1.0},   {4.0, 0.0, 1.0},    {8.0, -15.0, 1.0},
+                                     {8.0, -50.0, 0.9}, {8.0, -100.0, 0.6}, {8.0, -140.0, 0.3}};
+    std::vector<int> previous = loop;
+    for (const Ring& ring : rings) {
+      std::vector<int> current(m);
+      for (int i = 0; i < m; ++i) {
+        const Eigen::Vector3d b = positions.row(loop[i]).transpose();
+        Eigen::Vector3d p = b + ring.out_mm * outward[i];
+        p = centroid + ring.shrink * (p - centroid);
+        p.z() += ring.back_mm;
+        current[i] = soup.AddPoint(p);
+      }
+      for (int i = 0; i < m; ++i) {
+        const int a = previous[i], b = previous[(i + 1) % m];
+        const int a2 = current[i], b2 = current[(i + 1) % m];
+        soup.triangles.push_back({a, b, b2});
+        soup.triangles.push_back({a, b2, a2});
+      }
+      previous = current;
+    }
+    Eigen::Vector3d back = centroid;
+    back.z() -= 160.0;
+    const int cap = soup.AddPoint(back);
+    for (int i = 0; i < m; ++i) soup.triangles.push_back({previous[i], previous[(i + 1) % m], cap});
+
+    // A separate closed hull around the head, far from every face point.
+    soup.AddMesh(MakeIcosphere(170.0, 4).mesh, Eigen::Vector3d(0.0, -30.0, -120.0));
+    // Small floating blobs (0.5 mm radius) 1 mm off the skin, within max_distance_mm of the
+    // points, so that only the component step removes them.
+    for (int v : {1000, 9000, 17000, 25000, 33000, 41000}) {
+      const Eigen::Vector3d p = positions.row(v).transpose();
+      const Eigen::Vector3d n = normals.row(v).transpose();
+      soup.AddMesh(MakeIcosphere(0.5, 1).mesh, p + 1.0 * n);
+    }
+    // A fin on an interior edge (a third face on it), and a triangle stuck onto an interior edge
+    // with the wrong orientation: the reader cannot attach either and marks them.
+    {
+      auto it = truth.faces_begin();
+      std::advance(it, 20000);
+      const Triangles t = MeshTriangles(truth);
+      const int f = it->idx();
+      const int a = t(f, 0), b = t(f, 1);
+      const Eigen::Vector3d n = normals.row(a).transpose();
+      const int tip =
+          soup.AddPoint(0.5 * (positions.row(a) + positions.row(b)).transpose() + 0.8 * n);
+      soup.triangles.push_back({a, b, tip});
+      const int g = (f + 7000) % static_cast<int>(t.rows());
+      const int c = t(g, 0), d = t(g, 1);
+      const int tip2 = soup.AddPoint(0.5 * (positions.row(c) + positions.row(d)).transpose() -
+                                     0.8 * normals.row(c).transpose());
+      soup.triangles.push_back({c, d, tip2});
+    }
+    testing::TempDir dir;
+    const std::string path = dir.File("poisson.ply");
+    soup.WritePly(path);
+    MeshReadOptions read;
+    read.check = false;  // the mesh is broken on purpose
+    input_ = std::make_unique<Mesh>(ReadMesh(path, read));
+
+    // The supporting points: every face vertex with 0.1 mm of noise, and 300 outliers scattered
+    // over the volume of the head (fused stereo has a few).
+    std::mt19937 random(3);
+    std::normal_distribution<double> noise(0.0, 0.1);
+    std::uniform_real_distribution<double> box(-200.0, 200.0);
+    points_.resize(positions.rows() + 300, 3);
+    for (Eigen::Index v = 0; v < positions.rows(); ++v) {
+      for (int k = 0; k < 3; ++k)
+        points_(v, k) = static_cast<float>(positions(v, k) + noise(random));
+    }
+    for (Eigen::Index i = positions.rows(); i < points_.rows(); ++i) {
+      points_.row(i) << static_cast<float>(box(random)), static_cast<float>(box(random)),
+          static_cast<float>(box(random) - 100.0);
+    }
+  }
+
+  static std::unique_ptr<Mesh> truth_;
+  static std::unique_ptr<Mesh> input_;
+  static PositionsF points_;
+  static int truth_vertices_;
+  static int boundary_vertices_;
+  static std::string error_;
+};
+
+std::unique_ptr<Mesh> MeshCleanupTest::truth_;
+std::unique_ptr<Mesh> MeshCleanupTest::input_;
+PositionsF MeshCleanupTest::points_;
+int MeshCleanupTest::truth_vertices_ = 0;
+int MeshCleanupTest::boundary_vertices_ = 0;
+std::string MeshCleanupTest::error_;
+
+TEST_F(MeshCleanupTest, TheInputIsBrokenAsIntended) {
+  EXPECT_THROW(CheckMesh(*input_, "input"), Error);
+  // The bag's six rings and cap, the hull (an icosphere of 2562 vertices).
+  EXPECT_GT(input_->n_vertices(), truth_->n_vertices() + 6u * boundary_vertices_ + 2562u);
+}
+
+// The key test: decimated to 20 000 vertices, what remains is the face.
+TEST_F(MeshCleanupTest, TrimsThePoissonHullToTheFaceAndDecimates) {
+  MeshCleanupOptions options;
+  options.target_vertices = 20000;
+  MeshCleanupReport report;
+  const Stopwatch watch;
+  const Mesh cleaned = CleanupMesh(*input_, points_, options, &report);
+  std::printf("%s (%.2f s)\n", report.Summary().c_str(), watch.Seconds());
+  std::printf("reader-marked %d, non-manifold edges %d, vertices %d, components %d\n",
+              report.reader_nonmanifold_faces, report.nonmanifold_edge_faces,
+              report.nonmanifold_vertex_faces, report.components);
+  EXPECT_NO_THROW(CheckMesh(cleaned, "cleaned"));
+  EXPECT_EQ(ComponentCount(cleaned), 1);
+  EXPECT_EQ(BoundaryLoopCount(cleaned), 1);  // the outline: no holes were made
+  EXPECT_NEAR(static_cast<double>(cleaned.n_vertices()), 20000.0, 0.01 * 20000);
+  // The reader marks the fin, the flipped triangle and a face of the bag that meets the fan's
+  // vertex; the fan (2 triangles, smaller than the face's fan there) goes at the fan step.
+  EXPECT_EQ(report.reader_nonmanifold_faces, 3);
+  EXPECT_EQ(report.nonmanifold_vertex_faces, 2);
+  // The bag beyond its first ring (5 rings of 2 m triangles and the cap's m) and the hull
+  // (5120 triangles), less what lies within reach of the outlier points.
+  const int m = boundary_vertices_;
+  EXPECT_LE(report.far_faces, 11 * m + 5120);
+  EXPECT_GT(report.far_faces, 11 * m + 5120 - 500);
+  EXPECT_GE(report.components, 7);  // the face and the six blobs at least
+  EXPECT_GE(report.small_component_faces, 6 * 80);
+
+  // Every point of the result lies on the face or within the 1 mm band the trimming keeps
+  // beyond its outline; and every point of the face is covered.
+  const SurfaceDistance to_truth(*truth_), to_result(cleaned);
+  std::vector<double> out, in;
+  for (const auto vh : cleaned.vertices()) out.push_back(to_truth(cleaned.point(vh)));
+  for (const auto fh : cleaned.faces()) {
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (const auto vh : cleaned.fv_range(fh)) c += cleaned.point(vh) / 3.0;
+    out.push_back(to_truth(c));
+  }
+  for (const auto vh : truth_->vertices()) in.push_back(to_result(truth_->point(vh)));
+  const double out_max = *std::max_element(out.begin(), out.end());
+  const double in_max = *std::max_element(in.begin(), in.end());
+  std::printf(
+      "cleaned -> truth: median %.4f, p95 %.4f, p99 %.4f, max %.4f mm; truth -> "
+      "cleaned: median %.4f, p99 %.4f, max %.4f mm\n",
+      Quantile(out, 0.5), Quantile(out, 0.95), Quantile(out, 0.99), out_max, Quantile(in, 0.5),
+      Quantile(in, 0.99), in_max);
+  EXPECT_LT(out_max, options.max_distance_mm);
+  EXPECT_LT(Quantile(out, 0.5), 0.01);
+  EXPECT_LT(Quantile(out, 0.95), 0.1);
+  EXPECT_LT(in_max, 0.5);
+  EXPECT_LT(Quantile(in, 0.99), 0.1);
+  // Area: the face plus the band beyond the outline (~1 mm along ~700 mm of outline).
+  const double area_truth = SurfaceArea(MeshTriangles(*truth_), MeshPositions(*truth_));
+  const double area = SurfaceArea(MeshTriangles(cleaned), MeshPositions(cleaned));
+  std::printf("area %.0f mm^2 (truth %.0f)\n", area, area_truth);
+  EXPECT_GT(area / area_truth, 0.995);
+  EXPECT_LT(area / area_truth, 1.04);
+}
+
+// Without decimation the result is the face, vertex for vertex, plus the first ring of the bag
+// (1 mm beyond the outline, within max_distance_mm of the face's points).
+TEST_F(MeshCleanupTest, WithoutDecimationKeepsTheFaceAndTheBandWithinReach) {
+  MeshCleanupReport report;
+  const Mesh cleaned = CleanupMesh(*input_, points_, {}, &report);
+  EXPECT_NO_THROW(CheckMesh(cleaned, "cleaned"));
+  EXPECT_EQ(static_cast<int>(cleaned.n_vertices()), truth_vertices_ + boundary_vertices_);
+  // (Less the bag's face at the fan's vertex that the reader could not attach.)
+  EXPECT_EQ(static_cast<int>(cleaned.n_faces()),
+            static_cast<int>(truth_->n_faces()) + 2 * boundary_vertices_ - 1);
+  EXPECT_EQ(report.vertices_before_decimation, report.output_vertices);
+  EXPECT_EQ(ComponentCount(cleaned), 1);
+  EXPECT_EQ(BoundaryLoopCount(cleaned), 1);
+  // With a tighter limit the band goes too, and exactly the face remains.
+  MeshCleanupOptions tight;
+  tight.max_distance_mm = 0.6;  // 6 sigma of the points' noise
+  const Mesh face = CleanupMesh(*input_, points_, tight);
+  EXPECT_EQ(face.n_vertices(), truth_->n_vertices());
+  EXPECT_EQ(face.n_faces(), truth_->n_faces());
+}
+
+// Keeping every component: the blobs stay (they are within reach of the points).
+TEST_F(MeshCleanupTest, KeepingAllComponentsKeepsTheBlobs) {
+  MeshCleanupOptions options;
+  options.keep_largest_component = false;
+  const Mesh cleaned = CleanupMesh(*input_, points_, options);
+  EXPECT_GE(ComponentCount(cleaned), 7);
+  EXPECT_NO_THROW(CheckMesh(cleaned, "cleaned"));
+}
+
+TEST_F(MeshCleanupTest, RejectsPointsThatDoNotMeetTheMesh) {
+  EXPECT_THROW(CleanupMesh(*input_, PositionsF(0, 3)), InvalidInput);
+  PositionsF far = points_;
+  far.col(2).array() += 1000.0f;  // e.g. metres against millimetres, or another frame
+  try {
+    CleanupMesh(*input_, far);
+    ADD_FAILURE() << "far points were accepted";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("same frame and unit"), std::string::npos) << e.what();
+  }
+  PositionsF broken = points_;
+  broken(5, 1) = NAN;
+  EXPECT_THROW(CleanupMesh(*input_, broken), InvalidInput);
+  EXPECT_THROW(CleanupMesh(Mesh(), points_), InvalidInput);
+}
+
+TEST(MeshCleanupOptionsTest, CheckNamesTheBadField) {
+  EXPECT_NO_THROW(MeshCleanupOptions().Check());
+  auto expect_bad = [](MeshCleanupOptions options, const std::string& field) {
+    try {
+      options.Check();
+      ADD_FAILURE() << field << " was accepted";
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+    }
+  };
+  MeshCleanupOptions o;
+  o.max_distance_mm = 0.0;
+  expect_bad(o, "max_distance_mm");
+  o = MeshCleanupOptions();
+  o.target_vertices = -5;
+  expect_bad(o, "target_vertices");
+  o = MeshCleanupOptions();
+  o.boundary_weight = -1.0;
+  expect_bad(o, "boundary_weight");
+  o = MeshCleanupOptions();
+  o.max_normal_deviation_degrees = 0.0;
+  expect_bad(o, "max_normal_deviation_degrees");
+}
+
+// Two fans meeting at one interior vertex (a bowtie made by trimming): the larger fan stays.
+TEST(MeshCleanupSmallTest, ABowtieKeepsItsLargerFan) {
+  // A vertex at the origin with a fan of three triangles on the right and one on the left.
+  PositionsD p(8, 3);
+  p << 0, 0, 0,                             //
+      2, -1, 0, 2, 0, 0, 2, 1, 0, 1, 2, 0,  // right fan rim
+      -2, -1, 0, -2, 1, 0,                  // left triangle
+      9, 9, 9;                              // unused
+  Mesh mesh;
+  std::vector<Mesh::VertexHandle> v;
+  for (int i = 0; i < 8; ++i) v.push_back(mesh.add_vertex(p.row(i).transpose()));
+  mesh.add_face(v[0], v[1], v[2]);
+  mesh.add_face(v[0], v[2], v[3]);
+  mesh.add_face(v[0], v[3], v[4]);
+  mesh.add_face(v[0], v[6], v[5]);  // OpenMesh accepts a second fan at a boundary vertex
+  ASSERT_EQ(mesh.n_faces(), 4u);
+  ASSERT_FALSE(mesh.is_manifold(v[0]));
+  PositionsF points = p.topRows(7).cast<float>();
+  MeshCleanupReport report;
+  MeshCleanupOptions options;
+  options.keep_largest_component = false;  // the fan step alone decides
+  const Mesh cleaned = CleanupMesh(mesh, points, options, &report);
+  EXPECT_EQ(cleaned.n_faces(), 3u);
+  EXPECT_EQ(cleaned.n_vertices(), 5u);
+  EXPECT_EQ(report.nonmanifold_vertex_faces, 1);
+  for (const auto vh : cleaned.vertices()) EXPECT_GE(cleaned.point(vh).x(), 0.0);
+  EXPECT_NO_THROW(CheckMesh(cleaned, "cleaned"));
+}
+
+}  // namespace
+}  // namespace facecap
