@@ -3,6 +3,7 @@ add_executable(facecap
   command_capture.cc
   command_curvature.cc
   command_demo.cc
+  command_register.cc
   command_select.cc
   command_synth.cc
 )
@@ -11,3 +12,4 @@ target_link_libraries(facecap PRIVATE facecap_core facecap_capture facecap_selec
 set_target_properties(facecap PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 # The demo finds configs/synth/default.yaml in the source tree.
 target_compile_definitions(facecap PRIVATE FACECAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(facecap PRIVATE facecap_reconstruct)

@@ -23,6 +23,8 @@ const Command kCommands[] = {
      "check a session's videos, synchronize the cameras, calibrate the rig"},
     {"curvature", facecap::RunCurvatureCommand,
      "per-vertex curvature (H, K, k1, k2) of a PLY/OBJ mesh over adaptive N-ring patches"},
+    {"register", facecap::RunRegisterCommand,
+     "register independently meshed frames into one topology (non-rigid ICP) -> PLY + PC2"},
     {"select", facecap::RunSelectCommand,
      "select N feature points on a mesh sequence (segments, range of motion, quotas)"},
     {"synth", facecap::RunSynthCommand,

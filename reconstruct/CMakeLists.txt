@@ -1,15 +1,17 @@
 # reconstruct/: from synchronized, calibrated footage to one tracked mesh sequence (COLMAP
-# workspace and tools, OpenCV dense stereo, cleanup of the reference frame's mesh). OpenCV stays
-# private: no reconstruct header includes it.
+# workspace and tools, OpenCV dense stereo, cleanup of the reference frame's mesh, non-rigid
+# registration of independently meshed frames). OpenCV stays private: no reconstruct header
+# includes it.
 find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d)
 
 add_library(facecap_reconstruct
   colmap.cc
   mesh_cleanup.cc
+  register.cc
   stereo.cc
 )
 target_include_directories(facecap_reconstruct PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facecap_reconstruct
   PUBLIC facecap_core facecap_capture
-  PRIVATE OpenMeshTools ${OpenCV_LIBS} facecap_warnings)
+  PRIVATE OpenMeshTools TBB::tbb ${OpenCV_LIBS} facecap_warnings)
 target_include_directories(facecap_reconstruct SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -62,3 +62,10 @@ facecap_add_test(calibration_test capture/calibration_test.cc LIBS facecap_captu
 facecap_add_test(colmap_test reconstruct/colmap_test.cc LIBS facecap_reconstruct)
 facecap_add_test(stereo_test reconstruct/stereo_test.cc LIBS facecap_reconstruct)
 facecap_add_test(mesh_cleanup_test reconstruct/mesh_cleanup_test.cc LIBS facecap_reconstruct)
+facecap_add_test(register_test reconstruct/register_test.cc LIBS facecap_reconstruct facecap_capture OpenMeshTools)
+# The same file with FACECAP_SLOW_TESTS: the 8 k vertex, 6 frame registration (ctest -L slow).
+facecap_add_test(register_slow_test reconstruct/register_test.cc LABELS slow
+  LIBS facecap_reconstruct facecap_capture OpenMeshTools)
+target_compile_definitions(register_slow_test PRIVATE FACECAP_SLOW_TESTS)
+facecap_add_test(register_cli_test app/register_cli_test.cc
+  LIBS facecap_reconstruct facecap_capture nlohmann_json::nlohmann_json)
