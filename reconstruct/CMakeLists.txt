@@ -1,14 +1,15 @@
 # reconstruct/: from synchronized, calibrated footage to one tracked mesh sequence (COLMAP
-# workspace and tools, OpenCV dense stereo, cleanup of the reference frame's mesh, non-rigid
-# registration of independently meshed frames). OpenCV stays private: no reconstruct header
-# includes it.
-find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d)
+# workspace and tools, OpenCV dense stereo, cleanup of the reference frame's mesh, tracking into
+# one topology, non-rigid registration of independently meshed frames). OpenCV stays private:
+# no reconstruct header includes it.
+find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d video)
 
 add_library(facecap_reconstruct
   colmap.cc
   mesh_cleanup.cc
   register.cc
   stereo.cc
+  tracking.cc
 )
 target_include_directories(facecap_reconstruct PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facecap_reconstruct

@@ -69,3 +69,8 @@ facecap_add_test(register_slow_test reconstruct/register_test.cc LABELS slow
 target_compile_definitions(register_slow_test PRIVATE FACECAP_SLOW_TESTS)
 facecap_add_test(register_cli_test app/register_cli_test.cc
   LIBS facecap_reconstruct facecap_capture nlohmann_json::nlohmann_json)
+facecap_add_test(tracking_test reconstruct/tracking_test.cc LIBS facecap_reconstruct facecap_capture)
+# The same file with FACECAP_SLOW_TESTS: tracking without the anchor term and with other settings.
+facecap_add_test(tracking_slow_test reconstruct/tracking_test.cc LABELS slow
+  LIBS facecap_reconstruct facecap_capture)
+target_compile_definitions(tracking_slow_test PRIVATE FACECAP_SLOW_TESTS)

@@ -1,0 +1,252 @@
+// Tracking a reference mesh through synchronized, calibrated multi-camera footage into one
+// topology (anchor-frame performance capture in the manner of Beeler et al. 2011, "High-quality
+// passive facial performance capture using anchor frames", Section 4).
+//
+// Per frame t (1, 2, ...):
+//   1. visibility of every vertex in every camera: its normal faces the camera and no surface of
+//      the mesh's z-buffer is nearer at its pixel;
+//   2. sequential flow: dense optical flow (OpenCV's DIS, on grey images) from frame t-1 to t moves
+//      each visible vertex's projection; triangulating the moved projections over the cameras and
+//      solving the regularised least squares below gives a prediction of the mesh at t;
+//   3. anchor flow: DIS from frame 0 directly to frame t, initialised with the flow the prediction
+//      implies (DIS tries it as a candidate at every pyramid level, so large motion since frame 0
+//      does not defeat it), moves each vertex's frame-0 projection;
+//   4. each observation blends the two: where they agree within `anchor_agreement_px` the pixel
+//      is (1 - anchor_weight) * sequential + anchor_weight * anchor; else the sequential one alone.
+//      Why both: the sequential flow spans one frame of motion and barely any change of
+//      appearance, so it is precise, but its errors add up from frame to frame (drift); the
+//      anchor flow has no memory, so its error does not grow, but it spans everything since
+//      frame 0 (wrinkles, shading of rotated skin, large motion) and fails more often. The blend
+//      is a fixed-gain filter: a drift e carried into frame t shrinks to (1 - anchor_weight) * e,
+//      so drift stays bounded, while the agreement test keeps failures of the anchor out.
+//      Every flow vector must also pass a patch test (texture in every direction; the patch,
+//      warped by the flow, correlates with the other image);
+//   5. triangulation of every vertex seen by >= min_views cameras: linear (DLT, on undistorted
+//      normalised coordinates), then Gauss-Newton on the distorted pixel residuals; the view with
+//      the largest residual is dropped while it exceeds max_residual_px;
+//   6. positions by regularised least squares (one sparse system, three right-hand sides):
+//        sum_v a_v w_v |x_v - y_v|^2                         data: triangulated targets y_v
+//      + smoothing_length_mm^4 sum_{v interior} a_v |(L (x - x_s))_v|^2   smoothness
+//      + temporal_weight sum_v a_v |x_v - x_{t-1,v}|^2        keeps unseen regions in place
+//      with a_v the vertex areas of the reference, w_v the confidence of the target (views used,
+//      residual), L the cotangent (or uniform) Laplacian of the reference (area-normalised, each
+//      triangle's part scaled down where the triangle stretches like a membrane) and x_s the
+//      previous frame's positions (smooth motion; or the reference's: smooth displacement). The
+//      sparsity pattern never changes, so the sparse Cholesky factorisation (Eigen's
+//      SimplicialLDLT) analyses it once (fill-reducing ordering, elimination tree) and only the
+//      numeric factorisation is repeated per solve: the data weights on the diagonal change every
+//      frame.
+// Vertices without a data term are moved by the smoothness only; the per-frame quality says how
+// many.
+//
+// A depth data term (per-frame depth maps per camera) plugs in at step 6: it contributes further
+// targets y_v with weights to the same data term (the point of the depth map along the vertex's
+// ray), so neither the system nor its factorisation changes shape.
+//
+// Frames are tracked in order from frame 0 (the sequential flow needs the mesh of frame t-1);
+// splitting a take into chunks (DESIGN.md) is not implemented yet.
+//
+// Frames and units: world frame of the rig (capture/camera_rig.h), millimetres; pixels are
+// OpenCV's (Camera::Project, distorted).
+#pragma once
+
+#include <Eigen/Core>
+#include <functional>
+#include <utility>
+#include <vector>
+
+#include "capture/camera_rig.h"
+#include "core/image.h"
+#include "core/mesh.h"
+#include "core/sequence.h"
+
+namespace facecap {
+
+// Synchronized frames of every camera, fetched one at a time so that they can be decoded from
+// video as tracking goes: the tracker asks for frame 0 of each camera once, then frames 1, 2, ...
+// in increasing order (each once per camera), and keeps only frame 0 and the previous frame.
+class TrackingFrameSource {
+ public:
+  virtual ~TrackingFrameSource() = default;
+  virtual int NumCameras() const = 0;
+  // The number of frames of camera `camera`; every camera must have the same count.
+  virtual int NumFrames(int camera) const = 0;
+  // The 8-bit RGB image of `camera` at `frame`; may throw IoError (a frame missing from a video).
+  virtual Image Frame(int camera, int frame) = 0;
+};
+
+// Frames held in memory: frames[camera][frame].
+class InMemoryFrameSource : public TrackingFrameSource {
+ public:
+  explicit InMemoryFrameSource(std::vector<std::vector<Image>> frames)
+      : frames_(std::move(frames)) {}
+  int NumCameras() const override { return static_cast<int>(frames_.size()); }
+  int NumFrames(int camera) const override { return static_cast<int>(frames_[camera].size()); }
+  Image Frame(int camera, int frame) override { return frames_[camera][frame]; }
+
+ private:
+  std::vector<std::vector<Image>> frames_;
+};
+
+// Frames from a callback (a video decoder, a renderer): frame_counts[camera] frames per camera.
+class CallbackFrameSource : public TrackingFrameSource {
+ public:
+  using Callback = std::function<Image(int camera, int frame)>;
+  CallbackFrameSource(std::vector<int> frame_counts, Callback callback)
+      : frame_counts_(std::move(frame_counts)), callback_(std::move(callback)) {}
+  int NumCameras() const override { return static_cast<int>(frame_counts_.size()); }
+  int NumFrames(int camera) const override { return frame_counts_[camera]; }
+  Image Frame(int camera, int frame) override { return callback_(camera, frame); }
+
+ private:
+  std::vector<int> frame_counts_;
+  Callback callback_;
+};
+
+struct TriangulationOptions {
+  // A vertex gets a data term only when at least this many cameras see it (>= 2).
+  int min_views = 2;
+  // While the largest reprojection residual of a view exceeds this (pixels), that view is dropped
+  // and the point re-triangulated (as long as min_views remain; else the vertex gets no target).
+  double max_residual_px = 1.5;
+  // Gauss-Newton iterations on the pixel residuals after the linear (DLT) solution.
+  int gauss_newton_iterations = 5;
+
+  // Throws InvalidInput naming the field and the bad value.
+  void Check() const;
+};
+
+// One camera's observation of a point: the distorted pixel (OpenCV convention).
+struct PointObservation {
+  int camera = 0;
+  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();
+};
+
+struct TriangulatedPoint {
+  // False when fewer than min_views views remain or the geometry is degenerate (parallel rays,
+  // the point behind a camera); the other fields are then meaningless.
+  bool valid = false;
+  Eigen::Vector3d point_in_world = Eigen::Vector3d::Zero();  // mm
+  // RMS over the views used of the pixel residual |Project(point) - pixel|.
+  double rms_residual_px = 0.0;
+  // Per observation (in input order): whether it was used.
+  std::vector<bool> used;
+  int views_used = 0;
+};
+
+// Multi-view triangulation as described above (DLT, Gauss-Newton, rejection of the worst view).
+// Throws InvalidInput for a camera index outside the rig or invalid options.
+TriangulatedPoint TriangulatePoint(const CameraRig& rig,
+                                   const std::vector<PointObservation>& observations,
+                                   const TriangulationOptions& options = {});
+
+enum class FlowPreset {
+  kMedium,  // DIS PRESET_MEDIUM: flow at half resolution, upsampled
+  kFine,    // PRESET_MEDIUM's settings at full resolution (finest scale 0): slower, sharper
+};
+
+enum class LaplacianWeights { kCotangent, kUniform };
+
+enum class SmoothnessReference {
+  kPreviousFrame,   // smooth motion since the previous frame
+  kReferenceFrame,  // smooth displacement from the reference mesh
+};
+
+// The defaults are what tests/reconstruct/tracking_test.cc measured best on the synthetic rig
+// (21.6 k vertices, 4 cameras at 640x480, 500 mm); tracking_slow_test prints the alternatives.
+struct TrackingOptions {
+  // Optical flow (OpenCV DIS on grey images). At 1 px = 0.6 mm, kFine's full-resolution flow
+  // gave a peak RMS error of 0.19 mm against kMedium's 0.46 mm, for about twice the flow time.
+  FlowPreset flow_preset = FlowPreset::kFine;
+  // Flow is computed in the bounding box of the face's projection grown by this many pixels.
+  int flow_margin_px = 48;
+
+  // Visibility: the vertex's normal must face the camera with at least this cosine (0.3: up to
+  // 72.5 degrees from the line of sight; flow on more oblique skin is unreliable).
+  double min_facing_cosine = 0.3;
+  // The vertex is visible when no surface is nearer than its depth minus this (mm) at its pixel.
+  double depth_tolerance_mm = 1.0;
+  // Projections closer than this to the image border (pixels) are not used.
+  double image_margin_px = 8.0;
+  // A flow vector is used only where the image patch of (2 r + 1)^2 pixels around the vertex
+  // (r = patch_radius_px; 0 = no test) has texture in every direction (the smaller eigenvalue of
+  // its structure tensor, as an RMS gradient, >= min_gradient grey levels per pixel: in uniform or
+  // streaked regions flow is mere interpolation, the aperture problem) and, warped by the flow,
+  // correlates with the other image (zero-mean normalised cross-correlation >= min_correlation).
+  int patch_radius_px = 3;
+  double min_gradient = 2.0;
+  double min_correlation = 0.9;
+
+  // Anchor term (see the header comment): the weight of the anchor flow in the blend, in [0, 1]
+  // (0 = sequential flow only: drift accumulates; 1 = anchor only), and the largest disagreement
+  // (pixels) between the two at which the anchor is used.
+  double anchor_weight = 0.5;
+  double anchor_agreement_px = 1.5;
+
+  TriangulationOptions triangulation;
+  // Confidence weight of a target: views_used / min_views * s^2 / (s^2 + rms^2), with s this
+  // residual scale (pixels) and rms the triangulation's RMS residual.
+  double residual_scale_px = 0.5;
+
+  // Smoothness: the length over which the displacement field is smoothed (mm); the weight is its
+  // fourth power, which makes the balance with the data term independent of mesh resolution.
+  // Shorter lets regions with little data (the chin's underside) wander; longer rounds off the
+  // motion at the lips.
+  double smoothing_length_mm = 1.5;
+  LaplacianWeights laplacian = LaplacianWeights::kCotangent;
+  // Smoothing each frame's motion rather than the whole displacement from the reference keeps
+  // the smoothness from pulling harder the further the expression goes (peak RMS 0.19 against
+  // 0.23 mm).
+  SmoothnessReference smoothness_reference = SmoothnessReference::kPreviousFrame;
+  // Triangles stretched beyond this (their largest principal stretch against the reference) are
+  // taken for membranes, like the sheets that span the mouth and the eyes: their smoothness
+  // weight falls as (membrane_stretch / stretch)^2 (to at least 0.05), so that the displacement
+  // may kink where a stretching sheet meets the lips instead of dragging them along. Skin
+  // stretches less than this in expressions. 0 = off.
+  double membrane_stretch = 1.3;
+  // Weight of the pull towards the previous frame's positions, relative to a data term of weight
+  // 1: tiny, it only fixes what neither data nor smoothness determine (regions no camera sees).
+  double temporal_weight = 1e-3;
+
+  // Throws InvalidInput naming the field and the bad value.
+  void Check() const;
+};
+
+// Quality of one tracked frame.
+struct TrackingFrameQuality {
+  int frame = 0;
+  // Fraction of all vertices with a data term (a triangulated target).
+  double coverage = 0.0;
+  // Mean over the vertices with a data term of their triangulation's RMS residual (pixels).
+  double mean_residual_px = 0.0;
+  // Fraction of all vertices that >= min_views cameras see (the visibility test, at t-1 and in
+  // the prediction of t).
+  double visible_fraction = 0.0;
+  // Of those, the fraction without a data term (their flow failed the patch tests, or their
+  // triangulation the residual test): seen, but moved by the smoothness only, like the vertices
+  // no camera sees.
+  double smoothness_only_fraction = 0.0;
+  // Of the observations (vertex, camera) used, the fraction where the anchor flow agreed with the
+  // sequential flow and was blended in.
+  double anchored_fraction = 0.0;
+  // Views dropped by the residual test, over all vertices.
+  int rejected_views = 0;
+};
+
+struct TrackingResult {
+  // The reference's topology; frame 0 is the reference, frame t the tracked mesh at frame t.
+  MeshSequence sequence;
+  // One entry per tracked frame (1 .. frames - 1), in order.
+  std::vector<TrackingFrameQuality> quality;
+};
+
+// Tracks `reference_mm` (the mesh at frame 0, world frame, mm) through every frame of `frames`.
+// Throws InvalidInput for invalid options, a rig with fewer than 2 cameras or that fails
+// CameraRig::Check, a frame source whose camera count differs from the rig's or whose cameras
+// have different frame counts (or none), a frame whose size is not its camera's, and a reference
+// mesh that is empty, has no triangles or has a non-finite coordinate. Errors of the frame source
+// (IoError) pass through.
+TrackingResult TrackMesh(const CameraRig& rig, TrackingFrameSource& frames,
+                         const Mesh& reference_mm, const TrackingOptions& options = {});
+
+}  // namespace facecap
