@@ -548,12 +548,14 @@ RenderedFrame RigRenderer::Render(int camera_index, const TexturedMesh& mesh,
       for (int i = 0; i < 3; ++i) irr[i] = back_facing ? v[i]->back : v[i]->front;
 
       for (int row = r0; row <= r1; ++row) {
-        const int64_t py = static_cast<int64_t>(row) << kSubpixelBits;
-        const int64_t px0 = static_cast<int64_t>(c0) << kSubpixelBits;
+        // Multiplying by 2^kSubpixelBits, not shifting: a left shift of a negative value is
+        // undefined behaviour (UBSan flagged it); the result is the same.
+        constexpr int64_t kScale = int64_t{1} << kSubpixelBits;
+        const int64_t py = static_cast<int64_t>(row) * kScale;
+        const int64_t px0 = static_cast<int64_t>(c0) * kScale;
         int64_t e[3];
         for (int i = 0; i < 3; ++i) e[i] = A[i] * px0 + B[i] * py + C[i];
-        const int64_t step[3] = {A[0] << kSubpixelBits, A[1] << kSubpixelBits,
-                                 A[2] << kSubpixelBits};
+        const int64_t step[3] = {A[0] * kScale, A[1] * kScale, A[2] * kScale};
         for (int col = c0; col <= c1; ++col, e[0] += step[0], e[1] += step[1], e[2] += step[2]) {
           if (e[0] < 0 || e[1] < 0 || e[2] < 0) continue;
           if ((e[0] == 0 && !owns_zero[0]) || (e[1] == 0 && !owns_zero[1]) ||
