@@ -18,7 +18,6 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
-#include <nanoflann.hpp>
 #include <string>
 #include <vector>
 
@@ -30,6 +29,7 @@
 #include "core/files.h"
 #include "core/geometry.h"
 #include "core/mesh_io.h"
+#include "reconstruct/register.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {
@@ -58,81 +58,16 @@ double Percentile(std::vector<double> v, double q) {
   return v[k];
 }
 
-// Distance from points to a triangle mesh: the closest point on the triangles around the 12
-// nearest vertices (exact for points near a mesh whose triangles are small against the distance
-// to other sheets of the surface, as here).
+// Distance from points to a triangle mesh: the exact closest point on its surface
+// (reconstruct/register.h).
 class SurfaceDistance {
  public:
   SurfaceDistance(const PositionsD& positions, const Triangles& triangles)
-      : cloud_{positions}, triangles_(triangles), incident_(positions.rows()) {
-    for (int f = 0; f < triangles.rows(); ++f) {
-      for (int k = 0; k < 3; ++k) incident_[triangles(f, k)].push_back(f);
-    }
-    tree_ = std::make_unique<Tree>(3, cloud_, nanoflann::KDTreeSingleIndexAdaptorParams(16));
-    tree_->buildIndex();
-  }
-
-  double operator()(const Eigen::Vector3d& p) const {
-    constexpr size_t kNeighbours = 12;
-    unsigned index[kNeighbours];
-    double d2[kNeighbours];
-    const size_t found = tree_->knnSearch(p.data(), kNeighbours, index, d2);
-    double best = std::numeric_limits<double>::infinity();
-    for (size_t i = 0; i < found; ++i) {
-      for (const int f : incident_[index[i]]) {
-        best = std::min(
-            best,
-            (ClosestOnTriangle(p, Corner(f, 0), Corner(f, 1), Corner(f, 2)) - p).squaredNorm());
-      }
-    }
-    return std::sqrt(best);
-  }
+      : locator_(triangles, positions) {}
+  double operator()(const Eigen::Vector3d& p) const { return locator_.Closest(p).distance; }
 
  private:
-  struct Cloud {
-    const PositionsD& positions;
-    size_t kdtree_get_point_count() const { return positions.rows(); }
-    double kdtree_get_pt(size_t i, size_t d) const { return positions(i, d); }
-    template <class Box>
-    bool kdtree_get_bbox(Box&) const {
-      return false;
-    }
-  };
-  using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>,
-                                                   Cloud, 3, unsigned>;
-
-  Eigen::Vector3d Corner(int f, int k) const {
-    return cloud_.positions.row(triangles_(f, k)).transpose();
-  }
-
-  // Ericson, Real-Time Collision Detection, 5.1.5.
-  static Eigen::Vector3d ClosestOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
-                                           const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
-    const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
-    const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-    if (d1 <= 0 && d2 <= 0) return a;
-    const Eigen::Vector3d bp = p - b;
-    const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-    if (d3 >= 0 && d4 <= d3) return b;
-    const double vc = d1 * d4 - d3 * d2;
-    if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + d1 / (d1 - d3) * ab;
-    const Eigen::Vector3d cp = p - c;
-    const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-    if (d6 >= 0 && d5 <= d6) return c;
-    const double vb = d5 * d2 - d1 * d6;
-    if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + d2 / (d2 - d6) * ac;
-    const double va = d3 * d6 - d5 * d4;
-    if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-      return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b);
-    }
-    const double denom = 1.0 / (va + vb + vc);
-    return a + ab * (vb * denom) + ac * (vc * denom);
-  }
-
-  Cloud cloud_;
-  Triangles triangles_;
-  std::vector<std::vector<int>> incident_;
-  std::unique_ptr<Tree> tree_;
+  SurfaceLocator locator_;
 };
 
 // Unit camera-frame normals of a depth map in `pinhole`'s grid, from the cross product of central

@@ -17,7 +17,6 @@
 #include <cstdio>
 #include <fstream>
 #include <memory>
-#include <nanoflann.hpp>
 #include <random>
 #include <string>
 #include <vector>
@@ -29,6 +28,7 @@
 #include "core/mesh_check.h"
 #include "core/mesh_io.h"
 #include "core/synthetic_surfaces.h"
+#include "reconstruct/register.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {
@@ -65,84 +65,16 @@ struct Soup {
   }
 };
 
-// The closest point of triangle abc to p (Ericson, Real-Time Collision Detection, 5.1.5).
-Eigen::Vector3d ClosestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
-                                       const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
-  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return a;
-  const Eigen::Vector3d bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return b;
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + d1 / (d1 - d3) * ab;
-  const Eigen::Vector3d cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return c;
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + d2 / (d2 - d6) * ac;
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-    return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b);
-  }
-  const double denom = 1.0 / (va + vb + vc);
-  return a + ab * (vb * denom) + ac * (vc * denom);
-}
-
-// Distance from points to a triangle mesh's surface: exact distance to the triangles whose
-// centroids are among the 24 nearest to the point (triangles of about 1 mm: the nearest surface
-// point is always among them).
+// Distance from points to a triangle mesh: the exact closest point on its surface
+// (reconstruct/register.h).
 class SurfaceDistance {
  public:
   explicit SurfaceDistance(const Mesh& mesh)
-      : positions_(MeshPositions(mesh)),
-        triangles_(MeshTriangles(mesh)),
-        centroids_(triangles_.rows(), 3),
-        cloud_{centroids_},
-        tree_(3, cloud_,
-              nanoflann::KDTreeSingleIndexAdaptorParams(
-                  10, nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex)) {
-    for (Eigen::Index f = 0; f < triangles_.rows(); ++f) {
-      centroids_.row(f) = (positions_.row(triangles_(f, 0)) + positions_.row(triangles_(f, 1)) +
-                           positions_.row(triangles_(f, 2))) /
-                          3.0;
-    }
-    tree_.buildIndex();
-  }
-  double operator()(const Eigen::Vector3d& p) const {
-    constexpr size_t kCandidates = 24;
-    size_t index[kCandidates];
-    double squared[kCandidates];
-    const size_t found = tree_.knnSearch(p.data(), kCandidates, index, squared);
-    double best = std::numeric_limits<double>::infinity();
-    for (size_t i = 0; i < found; ++i) {
-      const auto t = triangles_.row(static_cast<Eigen::Index>(index[i]));
-      const Eigen::Vector3d q = ClosestPointOnTriangle(p, positions_.row(t(0)).transpose(),
-                                                       positions_.row(t(1)).transpose(),
-                                                       positions_.row(t(2)).transpose());
-      best = std::min(best, (q - p).norm());
-    }
-    return best;
-  }
+      : locator_(MeshTriangles(mesh), MeshPositions(mesh)) {}
+  double operator()(const Eigen::Vector3d& p) const { return locator_.Closest(p).distance; }
 
  private:
-  struct Cloud {
-    const PositionsD& points;
-    size_t kdtree_get_point_count() const { return static_cast<size_t>(points.rows()); }
-    double kdtree_get_pt(size_t i, size_t d) const {
-      return points(static_cast<Eigen::Index>(i), d);
-    }
-    template <class Box>
-    bool kdtree_get_bbox(Box&) const {
-      return false;
-    }
-  };
-  PositionsD positions_;
-  Triangles triangles_;
-  PositionsD centroids_;
-  Cloud cloud_;
-  nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>, Cloud, 3, size_t>
-      tree_;
+  SurfaceLocator locator_;
 };
 
 double Quantile(std::vector<double> values, double q) {
