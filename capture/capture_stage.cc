@@ -8,7 +8,6 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
-#include <unistd.h>
 
 #include "capture/video.h"
 #include "core/error.h"
@@ -240,32 +239,18 @@ CaptureResult RunCaptureStage(const std::string& session_or_yaml, const CaptureO
   }
 
   // Publish: everything into a temporary folder, renamed over SESSION/capture when complete.
-  const fs::path out = fs::path(r.session.folder) / "capture";
-  const fs::path tmp =
-      fs::path(r.session.folder) / (".capture.facecap-tmp-" + std::to_string(::getpid()));
-  std::error_code ec;
-  fs::remove_all(tmp, ec);
-  fs::create_directories(tmp);
-  try {
-    WriteRigYaml((tmp / "rig.yaml").string(), r.rig);
-    WriteSyncJson((tmp / "sync.json").string(), r.sync);
-    if (calibration) {
-      nlohmann::json j = ReportJson(calibration->report);
-      j["world_frame"] = "camera 0";
-      j["calibration_stride"] = options.calibration_stride;
-      WriteJsonFile((tmp / "calibration.json").string(), j);
-      WritePng((tmp / "calibration.png").string(),
-               CalibrationPicture(views, detections, *calibration, *board));
-    }
-    const fs::path old =
-        fs::path(r.session.folder) / (".capture.facecap-old-" + std::to_string(::getpid()));
-    if (fs::exists(out)) fs::rename(out, old);
-    fs::rename(tmp, out);
-    fs::remove_all(old, ec);
-  } catch (...) {
-    fs::remove_all(tmp, ec);
-    throw;
+  StagingFolder out((fs::path(r.session.folder) / "capture").string());
+  WriteRigYaml(out.File("rig.yaml"), r.rig);
+  WriteSyncJson(out.File("sync.json"), r.sync);
+  if (calibration) {
+    nlohmann::json j = ReportJson(calibration->report);
+    j["world_frame"] = "camera 0";
+    j["calibration_stride"] = options.calibration_stride;
+    WriteJsonFile(out.File("calibration.json"), j);
+    WritePng(out.File("calibration.png"),
+             CalibrationPicture(views, detections, *calibration, *board));
   }
+  out.Commit();
   r.seconds = watch.Seconds();
   return r;
 }

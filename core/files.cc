@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <system_error>
+#include <utility>
 
 #include "core/error.h"
 
@@ -65,6 +66,47 @@ void WriteTextAtomically(const std::string& path, const std::string& text) {
     out.close();
     if (!out) throw IoError("cannot write " + path);
   });
+}
+
+StagingFolder::StagingFolder(std::string path) : path_(std::move(path)) {
+  while (path_.size() > 1 && path_.back() == '/') path_.pop_back();
+  const fs::path p(path_);
+  const fs::path parent = p.parent_path().empty() ? fs::path(".") : p.parent_path();
+  if (!fs::is_directory(parent)) {
+    throw IoError("cannot write " + path_ + ": folder " + parent.string() + " does not exist");
+  }
+  tmp_ = (parent / ("." + p.filename().string() + ".facecap-tmp-" + std::to_string(getpid())))
+             .string();
+  std::error_code ec;
+  fs::remove_all(tmp_, ec);
+  fs::create_directories(tmp_, ec);
+  if (ec) throw IoError("cannot create " + tmp_ + ": " + ec.message());
+}
+
+StagingFolder::~StagingFolder() {
+  if (committed_) return;
+  std::error_code ignored;
+  fs::remove_all(tmp_, ignored);
+}
+
+void StagingFolder::Commit() {
+  const fs::path p(path_);
+  const fs::path old = p.parent_path() /
+                       ("." + p.filename().string() + ".facecap-old-" + std::to_string(getpid()));
+  std::error_code ec;
+  fs::remove_all(old, ec);
+  if (fs::exists(p)) {
+    fs::rename(p, old, ec);
+    if (ec) throw IoError("cannot replace " + path_ + ": " + ec.message());
+  }
+  fs::rename(tmp_, p, ec);
+  if (ec) {
+    std::error_code ignored;
+    if (fs::exists(old)) fs::rename(old, p, ignored);  // put the previous output back
+    throw IoError("cannot write " + path_ + ": " + ec.message());
+  }
+  committed_ = true;
+  fs::remove_all(old, ec);
 }
 
 }  // namespace facecap

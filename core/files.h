@@ -24,4 +24,28 @@ std::string FileExtension(const std::string& path);
 
 bool FileExists(const std::string& path);
 
+// A stage's output folder written as a whole: files go into a temporary folder beside `path`
+// (".NAME.facecap-tmp-PID"), and Commit() replaces `path` with it (an existing folder there is
+// moved aside first and removed afterwards), so that `path` only ever holds a complete output.
+// Without Commit() (an exception on the way) the destructor removes the temporary folder and
+// `path` is left as it was. Throws IoError when the parent folder does not exist or a rename
+// fails.
+class StagingFolder {
+ public:
+  explicit StagingFolder(std::string path);
+  ~StagingFolder();
+  StagingFolder(const StagingFolder&) = delete;
+  StagingFolder& operator=(const StagingFolder&) = delete;
+
+  // The temporary folder (created empty) and a path inside it.
+  const std::string& dir() const { return tmp_; }
+  std::string File(const std::string& name) const { return tmp_ + "/" + name; }
+  void Commit();
+
+ private:
+  std::string path_;
+  std::string tmp_;
+  bool committed_ = false;
+};
+
 }  // namespace facecap
