@@ -429,11 +429,14 @@ class SmoothSolver {
         }
       }
     }
-    // Only interior vertices' Laplacians enter the energy: at the boundary the discrete operator
-    // does not vanish on linear fields, so it would resist rigid and affine motion.
+    // Boundary vertices' rows enter with boundary_smoothness: there the discrete operator (a
+    // one-sided average) does not vanish on linear fields, so it resists rigid and affine motion
+    // a little; without it, a boundary vertex whose neighbours are boundary vertices too (the rim
+    // of a hole) is held by nothing but its own target.
     row_weight_.resize(n);
     for (int v = 0; v < n; ++v) {
-      row_weight_[v] = adjacency.is_boundary[v] ? 0.0 : row_scale[v] * row_scale[v] / areas_[v];
+      row_weight_[v] = (adjacency.is_boundary[v] ? options.boundary_smoothness : 1.0) *
+                       row_scale[v] * row_scale[v] / areas_[v];
     }
     SetTriangleWeights(Eigen::VectorXd::Ones(triangles.rows()));
   }
@@ -634,6 +637,13 @@ void TrackingOptions::Check() const {
           smoothing_length_mm, "must be non-negative");
   Require(std::isfinite(membrane_stretch) && (membrane_stretch == 0 || membrane_stretch > 1),
           "membrane_stretch", membrane_stretch, "must be 0 (off) or above 1");
+  Require(std::isfinite(boundary_smoothness) && boundary_smoothness >= 0 &&
+              boundary_smoothness <= 1,
+          "boundary_smoothness", boundary_smoothness, "must be in [0, 1]");
+  Require(std::isfinite(robust_scale_mm) && robust_scale_mm > 0, "robust_scale_mm",
+          robust_scale_mm, "must be positive");
+  Require(robust_iterations >= 0 && robust_iterations <= 10, "robust_iterations",
+          robust_iterations, "must be in [0, 10]");
   Require(std::isfinite(temporal_weight) && temporal_weight > 0, "temporal_weight", temporal_weight,
           "must be positive (it keeps regions no camera sees in place)");
 }
@@ -857,8 +867,30 @@ TrackingResult TrackMesh(const CameraRig& rig, TrackingFrameSource& frames,
     solver.SetTriangleWeights(
         MembraneWeights(reference, previous, triangles, options.membrane_stretch));
     lap(2);
-    const PositionsD predicted =
-        solver.Solve(first.points, first.weights, previous, smoothness_reference);
+    // Solves with the targets' weights, then reweights them by their distance from the solution
+    // (Cauchy) and solves again; counts the targets left far from the solution.
+    const auto robust_solve = [&](const Targets& targets, int* outliers) {
+      PositionsD x = solver.Solve(targets.points, targets.weights, previous, smoothness_reference);
+      const double s2 = options.robust_scale_mm * options.robust_scale_mm;
+      Eigen::VectorXd weights = targets.weights;
+      for (int iteration = 0; iteration < options.robust_iterations; ++iteration) {
+        for (int v = 0; v < n; ++v) {
+          if (targets.weights[v] <= 0) continue;
+          const double r2 = (x.row(v) - targets.points.row(v)).squaredNorm();
+          weights[v] = targets.weights[v] * s2 / (s2 + r2);
+        }
+        x = solver.Solve(targets.points, weights, previous, smoothness_reference);
+      }
+      *outliers = 0;
+      for (int v = 0; v < n; ++v) {
+        if (targets.weights[v] > 0 && (x.row(v) - targets.points.row(v)).squaredNorm() > s2) {
+          ++*outliers;
+        }
+      }
+      return x;
+    };
+    int outliers = 0;
+    const PositionsD predicted = robust_solve(first, &outliers);
     lap(3);
     // Pass 2: anchor flow 0 -> t initialised with the flow the prediction implies; observations
     // only where the vertex is visible at t-1 and in the prediction.
@@ -904,8 +936,7 @@ TrackingResult TrackMesh(const CameraRig& rig, TrackingFrameSource& frames,
     solver.SetTriangleWeights(
         MembraneWeights(reference, predicted, triangles, options.membrane_stretch));
     lap(2);
-    PositionsD current =
-        solver.Solve(second.points, second.weights, previous, smoothness_reference);
+    PositionsD current = robust_solve(second, &outliers);
     if (!current.allFinite()) {
       throw InvalidInput("tracking: frame " + std::to_string(t) +
                          " gave non-finite positions; check the rig calibration and the frames");
@@ -935,6 +966,7 @@ TrackingResult TrackMesh(const CameraRig& rig, TrackingFrameSource& frames,
     quality.anchored_fraction =
         observation_total > 0 ? double(anchored_total) / observation_total : 0.0;
     quality.rejected_views = second.rejected_views;
+    quality.outlier_fraction = second.with_data > 0 ? double(outliers) / second.with_data : 0.0;
     result.quality.push_back(quality);
     result.sequence.AddFrame(current.cast<float>());
     // The next frame starts from this one.

@@ -28,6 +28,8 @@
 //        sum_v a_v w_v |x_v - y_v|^2                         data: triangulated targets y_v
 //      + smoothing_length_mm^4 sum_{v interior} a_v |(L (x - x_s))_v|^2   smoothness
 //      + temporal_weight sum_v a_v |x_v - x_{t-1,v}|^2        keeps unseen regions in place
+//      solved robustly: targets far from the solution are down-weighted and the system solved
+//      again (robust_scale_mm, robust_iterations),
 //      with a_v the vertex areas of the reference, w_v the confidence of the target (views used,
 //      residual), L the cotangent (or uniform) Laplacian of the reference (area-normalised, each
 //      triangle's part scaled down where the triangle stretches like a membrane) and x_s the
@@ -204,9 +206,26 @@ struct TrackingOptions {
   // may kink where a stretching sheet meets the lips instead of dragging them along. Skin
   // stretches less than this in expressions. 0 = off.
   double membrane_stretch = 1.3;
+  // Weight of the boundary vertices' smoothness rows relative to the interior's, in [0, 1]: at a
+  // boundary the operator is one-sided, so it resists rigid and affine motion a little (0 leaves
+  // it out, as the tracking of the true synthetic mesh was first measured); but without it the
+  // rim of a hole (the reconstructed mesh opens at the mouth) is held by its own targets alone,
+  // and one wrong target there sent a vertex 20 mm away.
+  double boundary_smoothness = 1.0;
   // Weight of the pull towards the previous frame's positions, relative to a data term of weight
   // 1: tiny, it only fixes what neither data nor smoothness determine (regions no camera sees).
   double temporal_weight = 1e-3;
+  // Robust solve: after each solve, every target's weight is multiplied by
+  // s^2 / (s^2 + r^2), r its distance (mm) from the solved position and s = robust_scale_mm, and
+  // the system solved again, robust_iterations times (iteratively reweighted least squares with
+  // Cauchy's loss). A target that disagrees with what its neighbours' targets and the smoothness
+  // say (a flow vector that latched onto the wrong texture) then loses its pull, instead of
+  // dragging its vertex away, stretching its triangles and (through membrane_stretch) loosening
+  // their smoothness further. On a reconstructed (not the true) reference mesh, without this a
+  // handful of vertices near the mouth ran off by up to 20 mm within 20 frames.
+  // 0 iterations = plain least squares.
+  double robust_scale_mm = 0.3;
+  int robust_iterations = 2;
 
   // Throws InvalidInput naming the field and the bad value.
   void Check() const;
@@ -231,6 +250,9 @@ struct TrackingFrameQuality {
   double anchored_fraction = 0.0;
   // Views dropped by the residual test, over all vertices.
   int rejected_views = 0;
+  // Fraction of the targets farther than robust_scale_mm from the final solution (down-weighted
+  // by the robust solve).
+  double outlier_fraction = 0.0;
 };
 
 struct TrackingResult {
