@@ -3,6 +3,8 @@ add_executable(facecap
   command_capture.cc
   command_curvature.cc
   command_demo.cc
+  command_evaluate.cc
+  command_reconstruct.cc
   command_register.cc
   command_select.cc
   command_synth.cc

@@ -6,6 +6,8 @@ namespace facecap {
 int RunCaptureCommand(int argc, char** argv);
 int RunCurvatureCommand(int argc, char** argv);
 int RunDemoCommand(int argc, char** argv);
+int RunEvaluateCommand(int argc, char** argv);
+int RunReconstructCommand(int argc, char** argv);
 int RunRegisterCommand(int argc, char** argv);
 int RunSelectCommand(int argc, char** argv);
 int RunSynthCommand(int argc, char** argv);

@@ -6,7 +6,9 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d video)
 
 add_library(facecap_reconstruct
   colmap.cc
+  evaluate_reconstruct.cc
   mesh_cleanup.cc
+  reconstruct_stage.cc
   register.cc
   stereo.cc
   tracking.cc

@@ -74,3 +74,9 @@ facecap_add_test(tracking_test reconstruct/tracking_test.cc LIBS facecap_reconst
 facecap_add_test(tracking_slow_test reconstruct/tracking_test.cc LABELS slow
   LIBS facecap_reconstruct facecap_capture)
 target_compile_definitions(tracking_slow_test PRIVATE FACECAP_SLOW_TESTS)
+facecap_add_test(evaluate_reconstruct_test reconstruct/evaluate_reconstruct_test.cc
+  LIBS facecap_reconstruct facecap_capture nlohmann_json::nlohmann_json)
+facecap_add_test(evaluate_cli_test app/evaluate_cli_test.cc
+  LIBS facecap_reconstruct facecap_capture nlohmann_json::nlohmann_json)
+facecap_add_test(reconstruct_stage_test reconstruct/reconstruct_stage_test.cc
+  LIBS facecap_reconstruct facecap_capture nlohmann_json::nlohmann_json)

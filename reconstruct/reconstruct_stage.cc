@@ -1,0 +1,474 @@
+#include "reconstruct/reconstruct_stage.h"
+
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "capture/rig_renderer.h"
+#include "capture/session.h"
+#include "capture/sync.h"
+#include "capture/video.h"
+#include "core/error.h"
+#include "core/files.h"
+#include "core/log.h"
+#include "core/mesh_io.h"
+#include "core/sequence.h"
+
+namespace facecap {
+
+namespace fs = std::filesystem;
+
+void ReconstructOptions::Check() const {
+  if (first_frame < -1) throw InvalidInput("reconstruct: first_frame must be >= 0 (or -1)");
+  if (frame_count < -1 || frame_count == 0) {
+    throw InvalidInput("reconstruct: frame_count must be >= 1 (or -1)");
+  }
+  if (!(depth_margin_mm >= 0.0 && depth_margin_mm < 1e4)) {
+    throw InvalidInput("reconstruct: depth_margin_mm must be in [0, 10000)");
+  }
+  if (overlay_camera < -1) throw InvalidInput("reconstruct: overlay_camera must be >= -1");
+  rig_check.Check();
+  stereo.Check();
+  dense.Check();
+  fusion.Check();
+  poisson.Check();
+  cleanup.Check();
+  tracking.Check();
+}
+
+double ReconstructResult::ReferenceSeconds() const {
+  return decode_seconds + rig_check_seconds + stereo_seconds + fusion_seconds + poisson_seconds +
+         cleanup_seconds;
+}
+
+double ReconstructResult::SecondsPerTrackedFrame() const {
+  return frame_count > 1 ? tracking_seconds / (frame_count - 1) : 0.0;
+}
+
+namespace {
+
+std::string Fixed(double value, int digits) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(digits);
+  s << value;
+  return s.str();
+}
+
+// CPU seconds of this process and of the children it waited for (COLMAP).
+double CpuSeconds() {
+  double seconds = 0.0;
+  for (const int who : {RUSAGE_SELF, RUSAGE_CHILDREN}) {
+    rusage usage{};
+    getrusage(who, &usage);
+    seconds += usage.ru_utime.tv_sec + usage.ru_stime.tv_sec +
+               1e-6 * (usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+  }
+  return seconds;
+}
+
+// Percentile (0..1) of `values` (copied, partially sorted).
+double Percentile(std::vector<double> values, double q) {
+  if (values.empty()) return std::nan("");
+  const size_t k = std::min(values.size() - 1, static_cast<size_t>(q * (values.size() - 1) + 0.5));
+  std::nth_element(values.begin(), values.begin() + k, values.end());
+  return values[k];
+}
+
+// Decodes the synchronized frames of every camera in increasing order.
+class SessionFrames {
+ public:
+  SessionFrames(const SessionConfig& session, const CameraRig& rig, const SyncResult& sync,
+                int first_frame)
+      : session_(session), sync_(sync), first_frame_(first_frame) {
+    for (int c = 0; c < session.camera_count(); ++c) {
+      readers_.push_back(std::make_unique<VideoReader>(session.cameras[c].video));
+      const VideoInfo& info = readers_.back()->info();
+      const Camera& camera = rig.cameras[c];
+      if (info.width != camera.width || info.height != camera.height) {
+        throw InvalidInput("camera " + camera.name + ": the video " + session.cameras[c].video +
+                           " is " + std::to_string(info.width) + "x" +
+                           std::to_string(info.height) + ", capture/rig.yaml says " +
+                           std::to_string(camera.width) + "x" + std::to_string(camera.height));
+      }
+    }
+  }
+
+  // Frame `index` of the range (synchronized frame first_frame + index) of camera `camera`;
+  // indices must not decrease per camera.
+  Image Frame(int camera, int index) {
+    VideoReader& reader = *readers_[camera];
+    const int video_frame = sync_.VideoFrame(camera, first_frame_ + index);
+    if (video_frame < reader.position()) {
+      throw InvalidInput("reconstruct: frame " + std::to_string(index) + " of camera " +
+                         session_.cameras[camera].name + " requested twice");
+    }
+    reader.SkipTo(video_frame);
+    Image image;
+    if (!reader.Read(&image)) {
+      throw IoError("camera " + session_.cameras[camera].name + ": " +
+                    session_.cameras[camera].video + " ends before video frame " +
+                    std::to_string(video_frame) + " (synchronized frame " +
+                    std::to_string(first_frame_ + index) + ")");
+    }
+    return image;
+  }
+
+ private:
+  const SessionConfig& session_;
+  const SyncResult& sync_;
+  int first_frame_;
+  std::vector<std::unique_ptr<VideoReader>> readers_;
+};
+
+// The depth range of the sparse points: 2nd to 98th percentile of their depth in every camera
+// that observes them.
+bool SparseDepthRange(const CameraRig& rig, const ColmapModel& model, double* near_mm,
+                      double* far_mm) {
+  std::vector<double> depths;
+  for (const ColmapPoint3D& point : model.points3d) {
+    for (const Camera& camera : rig.cameras) {
+      const double z = camera.PointInCamera(point.xyz).z();
+      if (z > 0.0) depths.push_back(z);
+    }
+  }
+  if (depths.size() < 20) return false;
+  *near_mm = Percentile(depths, 0.02);
+  *far_mm = Percentile(depths, 0.98);
+  return true;
+}
+
+// The reference mesh (`positions` of `mesh`'s topology) shaded over `image` of `camera`.
+Image OverlayPanel(const Camera& camera, const Image& image, const Mesh& mesh,
+                   const PositionsD& positions) {
+  CameraRig rig;
+  rig.cameras.push_back(camera);
+  RigRenderOptions render;
+  render.supersample = 1;
+  render.backdrop = {0, 0, 0};
+  render.backdrop_variation = 0.0;
+  // A light at the camera: every surface the camera sees is lit.
+  render.lighting.lights = {{-camera.ViewDirection(), Eigen::Vector3d(0.75, 0.75, 0.75)}};
+  render.lighting.ambient = Eigen::Vector3d(0.2, 0.2, 0.2);
+  const RigRenderer renderer(rig, render);
+  TexturedMesh textured;
+  textured.positions_mm = positions;
+  textured.triangles = MeshTriangles(mesh);
+  textured.uv = TextureCoordinates::Constant(positions.rows(), 2, 0.5f);
+  const Texture texture(Image(4, 4, Rgb{120, 200, 255}));
+  const RenderedFrame shaded = renderer.Render(0, textured, texture);
+  Image out = image;
+  for (int y = 0; y < out.height; ++y) {
+    for (int x = 0; x < out.width; ++x) {
+      if (std::isfinite(shaded.Depth(x, y))) out.Blend(x, y, shaded.image.At(x, y), 0.6);
+    }
+  }
+  return out;
+}
+
+// overlay.png: [image | mesh over it] at the reference frame and at the last frame.
+Image OverlayPicture(const Camera& camera, const Image& first_image, const Image& last_image,
+                     const MeshSequence& sequence, int first_frame) {
+  const int w = camera.width, h = camera.height, title = 16;
+  const int rows = sequence.num_frames() > 1 ? 2 : 1;
+  Image picture(2 * w, rows * (h + title), Rgb{255, 255, 255});
+  const Mesh& mesh = sequence.topology();
+  for (int row = 0; row < rows; ++row) {
+    const int f = row == 0 ? 0 : sequence.num_frames() - 1;
+    const Image& image = row == 0 ? first_image : last_image;
+    const PositionsD positions = sequence.Frame(f).cast<double>();
+    const Image overlay = OverlayPanel(camera, image, mesh, positions);
+    const int y0 = row * (h + title);
+    for (int y = 0; y < h; ++y) {
+      std::copy_n(&image.rgb[static_cast<size_t>(y) * w * 3], w * 3,
+                  &picture.rgb[(static_cast<size_t>(y0 + title + y) * 2 * w) * 3]);
+      std::copy_n(&overlay.rgb[static_cast<size_t>(y) * w * 3], w * 3,
+                  &picture.rgb[(static_cast<size_t>(y0 + title + y) * 2 * w + w) * 3]);
+    }
+    const std::string label = camera.name + ", frame " + std::to_string(first_frame + f) +
+                              (row == 0 ? " (reference)" : " (tracked)");
+    DrawText(picture, 4, y0 + 4, label, Rgb{0, 0, 0});
+    DrawText(picture, w + 4, y0 + 4, "mesh over the image", Rgb{0, 0, 0});
+  }
+  return picture;
+}
+
+nlohmann::json ResultJson(const ReconstructResult& r, const SessionConfig& session) {
+  nlohmann::json j;
+  j["session"] = session.name;
+  j["first_frame"] = r.first_frame;
+  j["frame_count"] = r.frame_count;
+  j["reference_frame"] = r.first_frame;
+  j["cameras"] = r.cameras;
+  j["units"] = "mm";
+  j["world_frame"] = "capture/rig.yaml";
+  if (r.rig_checked) {
+    nlohmann::json c;
+    c["points3d"] = r.rig_check.points3d;
+    c["mean_reprojection_error_px"] = r.rig_check.mean_reprojection_error_px;
+    c["median_reprojection_error_px"] = r.rig_check.median_reprojection_error_px;
+    c["adjusted_mean_error_px"] = r.rig_check.adjusted_mean_error_px;
+    c["cameras"] = nlohmann::json::array();
+    for (const CameraCheck& cc : r.rig_check.cameras) {
+      c["cameras"].push_back({{"name", cc.name},
+                              {"check_median_error_px", cc.check_median_error_px},
+                              {"observations", cc.observations},
+                              {"mean_error_px", cc.mean_error_px},
+                              {"ba_center_shift_mm", cc.center_shift_mm},
+                              {"ba_rotation_change_deg", cc.rotation_change_deg}});
+    }
+    j["rig_check"] = c;
+  }
+  j["stereo"] = {{"min_depth_mm", r.min_depth_mm},
+                 {"max_depth_mm", r.max_depth_mm},
+                 {"valid_pixels", r.stereo_valid_pixels}};
+  j["fused_points"] = r.fused_points;
+  j["poisson_vertices"] = r.poisson_vertices;
+  j["cleanup"] = {{"input_vertices", r.cleanup.input_vertices},
+                  {"far_faces", r.cleanup.far_faces},
+                  {"components", r.cleanup.components},
+                  {"small_component_faces", r.cleanup.small_component_faces},
+                  {"vertices_before_decimation", r.cleanup.vertices_before_decimation},
+                  {"output_vertices", r.cleanup.output_vertices},
+                  {"output_faces", r.cleanup.output_faces}};
+  j["vertices"] = r.vertices;
+  j["faces"] = r.faces;
+  j["frames"] = nlohmann::json::array();
+  for (const TrackingFrameQuality& q : r.quality) {
+    j["frames"].push_back({{"frame", q.frame},
+                           {"synchronized_frame", r.first_frame + q.frame},
+                           {"coverage", q.coverage},
+                           {"mean_residual_px", q.mean_residual_px},
+                           {"visible_fraction", q.visible_fraction},
+                           {"smoothness_only_fraction", q.smoothness_only_fraction},
+                           {"anchored_fraction", q.anchored_fraction},
+                           {"rejected_views", q.rejected_views},
+                           {"outlier_fraction", q.outlier_fraction}});
+  }
+  j["seconds"] = {{"decode", r.decode_seconds},       {"rig_check", r.rig_check_seconds},
+                  {"stereo", r.stereo_seconds},       {"fusion", r.fusion_seconds},
+                  {"poisson", r.poisson_seconds},     {"cleanup", r.cleanup_seconds},
+                  {"reference", r.ReferenceSeconds()}, {"tracking", r.tracking_seconds},
+                  {"per_frame", r.SecondsPerTrackedFrame()}, {"total", r.total_seconds},
+                  {"cpu", r.cpu_seconds}};
+  return j;
+}
+
+}  // namespace
+
+std::string ReconstructResult::ToText() const {
+  std::ostringstream s;
+  s << "range           synchronized frames " << first_frame << " to "
+    << first_frame + frame_count - 1 << " (" << frame_count << " frames, " << cameras
+    << " cameras)\n";
+  if (rig_checked) {
+    s << "rig check       " << rig_check.points3d << " points, median reprojection error "
+      << Fixed(rig_check.median_reprojection_error_px, 3) << " px\n";
+  }
+  s << "stereo          depth " << Fixed(min_depth_mm, 0) << " to " << Fixed(max_depth_mm, 0)
+    << " mm; valid pixels";
+  for (int v : stereo_valid_pixels) s << " " << v;
+  s << "\n";
+  s << "reference mesh  " << fused_points << " fused points, Poisson " << poisson_vertices
+    << " vertices, cleaned to " << vertices << " vertices / " << faces << " faces\n";
+  if (!quality.empty()) {
+    double coverage = 0.0, residual = 0.0;
+    for (const TrackingFrameQuality& q : quality) {
+      coverage += q.coverage;
+      residual += q.mean_residual_px;
+    }
+    s << "tracking        " << quality.size() << " frames, mean coverage "
+      << Fixed(100.0 * coverage / quality.size(), 1) << " %, mean residual "
+      << Fixed(residual / quality.size(), 3) << " px\n";
+  }
+  s << "time            reference " << Fixed(ReferenceSeconds(), 1) << " s (stereo "
+    << Fixed(stereo_seconds, 1) << ", fusion " << Fixed(fusion_seconds, 1) << ", Poisson "
+    << Fixed(poisson_seconds, 1) << ", rig check " << Fixed(rig_check_seconds, 1)
+    << "), tracking " << Fixed(SecondsPerTrackedFrame(), 2) << " s/frame, total "
+    << Fixed(total_seconds, 1) << " s wall, " << Fixed(cpu_seconds, 1) << " CPU-s\n";
+  return s.str();
+}
+
+ReconstructResult RunReconstructStage(const std::string& session_or_yaml,
+                                      const ReconstructOptions& options) {
+  const Stopwatch total;
+  const double cpu_start = CpuSeconds();
+  options.Check();
+  ReconstructResult r;
+  const SessionConfig session = LoadSessionConfig(session_or_yaml);
+  r.session_folder = session.folder;
+  r.output_folder = (fs::path(session.folder) / "reconstruct").string();
+  r.cameras = session.camera_count();
+
+  const std::string capture_dir = (fs::path(session.folder) / "capture").string();
+  const std::string rig_path = capture_dir + "/rig.yaml";
+  const std::string sync_path = capture_dir + "/sync.json";
+  if (!FileExists(rig_path) || !FileExists(sync_path)) {
+    throw IoError(session.folder + ": no capture output (" +
+                  (FileExists(rig_path) ? sync_path : rig_path) + " is missing): run `facecap " +
+                  "capture " + session.folder + "` first");
+  }
+  const CameraRig rig = ReadRigYaml(rig_path);
+  const SyncResult sync = ReadSyncJson(sync_path).face;
+  if (static_cast<int>(rig.cameras.size()) != r.cameras ||
+      static_cast<int>(sync.cameras.size()) != r.cameras) {
+    throw InvalidInput(capture_dir + ": " + std::to_string(rig.cameras.size()) +
+                       " cameras in rig.yaml and " + std::to_string(sync.cameras.size()) +
+                       " in sync.json, but the session has " + std::to_string(r.cameras) +
+                       ": run `facecap capture` again");
+  }
+  for (int c = 0; c < r.cameras; ++c) {
+    const std::string& name = session.cameras[c].name;
+    if (rig.cameras[c].name != name || sync.cameras[c].name != name) {
+      throw InvalidInput(capture_dir + ": camera " + std::to_string(c) + " is " +
+                         rig.cameras[c].name + " in rig.yaml and " + sync.cameras[c].name +
+                         " in sync.json, but " + name + " in session.yaml: run `facecap capture` "
+                         "again");
+    }
+  }
+
+  r.first_frame = options.first_frame >= 0 ? options.first_frame : session.first_frame;
+  r.frame_count = options.frame_count > 0
+                      ? options.frame_count
+                      : session.frame_count.value_or(sync.last - r.first_frame + 1);
+  if (r.frame_count < 1) {
+    throw InvalidInput(session.path + ": frames: first frame " + std::to_string(r.first_frame) +
+                       " lies after the last common frame " + std::to_string(sync.last));
+  }
+  try {
+    sync.CheckRange(r.first_frame, r.frame_count);
+  } catch (const InvalidInput& e) {
+    throw InvalidInput(session.path + ": frames: " + e.what());
+  }
+  if (options.overlay_camera >= r.cameras) {
+    throw InvalidInput("reconstruct: overlay_camera " + std::to_string(options.overlay_camera) +
+                       " is not a camera of the session (" + std::to_string(r.cameras) + ")");
+  }
+  LogInfo("reconstruct: " + std::to_string(r.cameras) + " cameras, synchronized frames " +
+          std::to_string(r.first_frame) + " to " +
+          std::to_string(r.first_frame + r.frame_count - 1));
+
+  StagingFolder out(r.output_folder);
+  SessionFrames frames(session, rig, sync, r.first_frame);
+
+  // 1. The reference frame.
+  Stopwatch step;
+  std::vector<Image> reference_images;
+  for (int c = 0; c < r.cameras; ++c) reference_images.push_back(frames.Frame(c, 0));
+  r.decode_seconds = step.Seconds();
+
+  // 2. The rig against the footage.
+  StereoOptions stereo = options.stereo;
+  const std::string workspace_root = out.File("colmap");
+  if (options.check_rig) {
+    step = Stopwatch();
+    LogInfo("reconstruct: checking the rig against the reference frame with COLMAP");
+    const ColmapWorkspace workspace = WriteColmapWorkspace(workspace_root, rig, reference_images);
+    r.rig_check = CheckRigAgainstFootage(workspace, options.rig_check);
+    r.rig_checked = true;
+    r.rig_check_seconds = step.Seconds();
+    double near_mm = 0.0, far_mm = 0.0;
+    if (options.depth_range_from_sparse &&
+        SparseDepthRange(rig, r.rig_check.triangulated, &near_mm, &far_mm)) {
+      stereo.min_depth_mm = std::max(1.0, near_mm - options.depth_margin_mm);
+      stereo.max_depth_mm = far_mm + options.depth_margin_mm;
+    }
+  }
+  r.min_depth_mm = stereo.min_depth_mm;
+  r.max_depth_mm = stereo.max_depth_mm;
+
+  // 3. Dense geometry of the reference frame.
+  step = Stopwatch();
+  LogInfo("reconstruct: dense stereo, depth " + Fixed(stereo.min_depth_mm, 0) + " to " +
+          Fixed(stereo.max_depth_mm, 0) + " mm");
+  const StereoDepth depth = ComputeStereoDepth(rig, reference_images, stereo);
+  std::vector<DenseView> views;
+  for (int c = 0; c < r.cameras; ++c) {
+    const CameraDepth& d = depth.cameras[c];
+    r.stereo_valid_pixels.push_back(d.ValidCount());
+    if (d.pair_count == 0 || d.ValidCount() == 0) continue;
+    views.push_back(
+        {d.camera, UndistortFootage(rig.cameras[c], reference_images[c]), d.depth_mm, d.normals});
+  }
+  r.stereo_seconds = step.Seconds();
+  if (views.size() < 2) {
+    throw InvalidInput("reconstruct: stereo found depth in " + std::to_string(views.size()) +
+                       " camera(s) of the reference frame (need 2): do neighbouring cameras "
+                       "overlap, and is the face within the depth range " +
+                       Fixed(stereo.min_depth_mm, 0) + " to " + Fixed(stereo.max_depth_mm, 0) +
+                       " mm?");
+  }
+  step = Stopwatch();
+  const std::string dense_dir = workspace_root + "/dense";
+  fs::create_directories(workspace_root);
+  WriteDenseWorkspace(dense_dir, views, options.dense);
+  const std::string fused_path = RunStereoFusion(dense_dir, options.fusion);
+  const FusedPoints fused = ReadFusedPly(fused_path);
+  r.fused_points = static_cast<int>(fused.positions_mm.rows());
+  r.fusion_seconds = step.Seconds();
+
+  step = Stopwatch();
+  const std::string poisson_path = dense_dir + "/meshed-poisson.ply";
+  RunPoissonMesher(fused_path, poisson_path, options.poisson);
+  MeshReadOptions read;
+  read.check = false;
+  const Mesh poisson = ReadMesh(poisson_path, read);
+  r.poisson_vertices = static_cast<int>(poisson.n_vertices());
+  r.poisson_seconds = step.Seconds();
+
+  step = Stopwatch();
+  const Mesh reference =
+      CleanupMesh(poisson, fused.positions_mm.cast<float>(), options.cleanup, &r.cleanup);
+  r.vertices = static_cast<int>(reference.n_vertices());
+  r.faces = static_cast<int>(reference.n_faces());
+  r.cleanup_seconds = step.Seconds();
+  LogInfo("reconstruct: reference mesh: " + r.cleanup.Summary());
+
+  // 4. Tracking.
+  step = Stopwatch();
+  std::vector<Image> last_images = reference_images;
+  CallbackFrameSource source(std::vector<int>(r.cameras, r.frame_count),
+                             [&](int camera, int frame) {
+                               if (frame == 0) return reference_images[camera];
+                               Image image = frames.Frame(camera, frame);
+                               if (frame == r.frame_count - 1) last_images[camera] = image;
+                               return image;
+                             });
+  TrackingResult tracked = TrackMesh(rig, source, reference, options.tracking);
+  tracked.sequence.set_sample_rate(
+      static_cast<float>(session.frames_per_second.value_or(30.0)));
+  r.quality = tracked.quality;
+  r.tracking_seconds = step.Seconds();
+
+  // 5. Outputs.
+  WriteMesh(out.File("reference.ply"), reference);
+  WriteMesh(out.File("sequence.ply"), tracked.sequence.FrameMesh(0));
+  {
+    PointCache cache;
+    cache.num_points = tracked.sequence.num_vertices();
+    cache.num_samples = tracked.sequence.num_frames();
+    cache.sample_rate = tracked.sequence.sample_rate();
+    cache.start_frame = static_cast<float>(r.first_frame);
+    for (int f = 0; f < tracked.sequence.num_frames(); ++f) {
+      const auto frame = tracked.sequence.Frame(f);
+      cache.xyz.insert(cache.xyz.end(), frame.data(), frame.data() + frame.size());
+    }
+    WritePc2(out.File("sequence.pc2"), cache);
+  }
+  const int overlay_camera = options.overlay_camera >= 0 ? options.overlay_camera : r.cameras / 2;
+  WritePng(out.File("overlay.png"),
+           OverlayPicture(rig.cameras[overlay_camera], reference_images[overlay_camera],
+                          last_images[overlay_camera], tracked.sequence, r.first_frame));
+  r.total_seconds = total.Seconds();
+  r.cpu_seconds = CpuSeconds() - cpu_start;
+  WriteTextAtomically(out.File("reconstruct.json"), ResultJson(r, session).dump(2) + "\n");
+  out.Commit();
+  return r;
+}
+
+}  // namespace facecap
