@@ -25,3 +25,10 @@ endif()
 add_executable(synth_benchmark synth_benchmark.cc)
 target_compile_definitions(synth_benchmark PRIVATE FACECAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(synth_benchmark PRIVATE facecap_capture facecap_core facecap_warnings)
+
+# `facecap reconstruct` and its evaluation on the default session (issue 5's goals):
+#   benchmarks/reconstruct_benchmark [--session DIR] [--runs R] [--frames F]
+add_executable(reconstruct_benchmark reconstruct_benchmark.cc)
+target_compile_definitions(reconstruct_benchmark PRIVATE FACECAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(reconstruct_benchmark PRIVATE
+  facecap_reconstruct facecap_capture facecap_core facecap_warnings)
