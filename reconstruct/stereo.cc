@@ -727,6 +727,38 @@ StereoPairDepth MatchStereoPair(const Camera& first, const Camera& second, const
   return out;
 }
 
+std::vector<std::array<int, 2>> SideBySidePairs(const CameraRig& rig) {
+  const int n = static_cast<int>(rig.cameras.size());
+  std::set<std::pair<int, int>> chosen;
+  for (int i = 0; i < n; ++i) {
+    const Camera& camera = rig.cameras[i];
+    // The nearest camera on either side whose baseline runs along this camera's rows.
+    int best[2] = {-1, -1};
+    double best_distance[2] = {0.0, 0.0};
+    for (int j = 0; j < n; ++j) {
+      if (j == i) continue;
+      const Camera& other = rig.cameras[j];
+      const Eigen::Vector3d b = camera.R * (other.Center() - camera.Center());
+      if (std::abs(b.x()) <= 2.0 * std::abs(b.y())) continue;  // above or below, or diagonal
+      if (camera.ViewDirection().dot(other.ViewDirection()) < 0.5 /* cos 60 degrees */) {
+        continue;  // looking too differently to match
+      }
+      const int side = b.x() > 0 ? 1 : 0;
+      const double distance = b.norm();
+      if (best[side] < 0 || distance < best_distance[side]) {
+        best[side] = j;
+        best_distance[side] = distance;
+      }
+    }
+    for (int j : best) {
+      if (j >= 0) chosen.insert({std::min(i, j), std::max(i, j)});
+    }
+  }
+  std::vector<std::array<int, 2>> pairs;
+  for (const auto& [a, b] : chosen) pairs.push_back({a, b});
+  return pairs;
+}
+
 StereoDepth ComputeStereoDepth(const CameraRig& rig, const std::vector<Image>& images,
                                const StereoOptions& options) {
   options.Check();
@@ -738,9 +770,7 @@ StereoDepth ComputeStereoDepth(const CameraRig& rig, const std::vector<Image>& i
   }
   for (int c = 0; c < n; ++c) CheckImage(rig.cameras[c], images[c]);
   std::vector<std::array<int, 2>> pairs = options.pairs;
-  if (pairs.empty()) {
-    for (int i = 0; i + 1 < n; ++i) pairs.push_back({i, i + 1});
-  }
+  if (pairs.empty()) pairs = SideBySidePairs(rig);
   std::set<std::pair<int, int>> seen;
   for (const auto& pair : pairs) {
     for (int c : pair) {

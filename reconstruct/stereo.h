@@ -50,9 +50,9 @@ struct StereoOptions {
   // outside it are rejected. (A face 500 mm from the cameras: 350 to 650.)
   double min_depth_mm = 350.0;
   double max_depth_mm = 650.0;
-  // The pairs to match, as indices into the rig; empty = neighbours in rig order (0-1, 1-2, ...),
-  // which for the synthetic arc rig are the cameras next to each other. The two cameras of a
-  // pair must stand side by side (their baseline mostly along the image rows).
+  // The pairs to match, as indices into the rig; empty = SideBySidePairs(rig) (for the
+  // synthetic arc rig 0-1, 1-2, ...; for two rows, the neighbours within each row). The two
+  // cameras of a pair must stand side by side (their baseline mostly along the image rows).
   std::vector<std::array<int, 2>> pairs;
   // Size of the rectified images relative to the cameras' (focal length and image size scale
   // together): 1 = about the cameras' own pixel size; 2 = matching at twice the resolution
@@ -173,6 +173,11 @@ struct StereoDepth {
   // One per matched pair, in the order of StereoOptions::pairs (or 0-1, 1-2, ...).
   std::vector<StereoPairReport> pairs;
 };
+
+// The pairs to match when none are given: each camera with its nearest neighbour on either side
+// among the cameras whose centre lies along its image rows (|x| > 2 |y| in its frame) and whose
+// optical axis is within 60 degrees of its own; each pair once, sorted.
+std::vector<std::array<int, 2>> SideBySidePairs(const CameraRig& rig);
 
 // The camera whose pixels the depth maps use: `camera` with its distortion set to zero (same
 // name, size, K, R, t).

@@ -352,6 +352,16 @@ TEST(SynthConfigTest, ShippedConfigsLoadAndCheck) {
   EXPECT_EQ(hd.rig.camera_count, 8);
   EXPECT_EQ(hd.rig.width, 1280);
   EXPECT_EQ(hd.rig.height, 1024);
+  // The same rig, face and calibration with a still 2-frame take (the reference frame only).
+  const SynthOptions still = LoadSynthConfig(FACECAP_SOURCE_DIR "/configs/synth/hd_reference.yaml");
+  EXPECT_EQ(still.rig.camera_count, hd.rig.camera_count);
+  EXPECT_EQ(still.rig.width, hd.rig.width);
+  EXPECT_EQ(still.rig.arc_degrees, hd.rig.arc_degrees);
+  EXPECT_EQ(still.vertices, hd.vertices);
+  EXPECT_EQ(still.texture_size, hd.texture_size);
+  EXPECT_EQ(still.calibration_frames, hd.calibration_frames);
+  EXPECT_EQ(still.seed, hd.seed);
+  EXPECT_EQ(still.frames, 2);
 }
 
 // configs/synth/default.yaml documents the defaults: it must hold exactly SynthOptions'.

@@ -520,3 +520,35 @@ TEST(UndistortedCameraTest, KeepsEverythingButTheDistortion) {
 
 }  // namespace
 }  // namespace facecap
+
+namespace facecap {
+namespace {
+
+// Default pairs: neighbours along the arc; with two rows (every other camera above, as the
+// high-definition rig has them), neighbours within a row, never one above the other.
+TEST(SideBySidePairsTest, PairsNeighboursAlongTheRows) {
+  const CameraRig arc = MakeArcRig();
+  const std::vector<std::array<int, 2>> expected = {{0, 1}, {1, 2}, {2, 3}};
+  EXPECT_EQ(SideBySidePairs(arc), expected);
+
+  ArcRigOptions two_rows;
+  two_rows.camera_count = 8;
+  two_rows.arc_degrees = 80.0;
+  const CameraRig rig = MakeArcRig(two_rows);
+  const auto pairs = SideBySidePairs(rig);
+  EXPECT_FALSE(pairs.empty());
+  for (const auto& [a, b] : pairs) {
+    const Eigen::Vector3d baseline =
+        rig.cameras[a].R * (rig.cameras[b].Center() - rig.cameras[a].Center());
+    EXPECT_GT(std::abs(baseline.x()), 2.0 * std::abs(baseline.y())) << a << "-" << b;
+    // Same row: the cameras' heights agree.
+    EXPECT_NEAR(rig.cameras[a].Center().y(), rig.cameras[b].Center().y(), 1.0) << a << "-" << b;
+  }
+  // Every camera takes part in a pair.
+  std::vector<int> count(rig.cameras.size(), 0);
+  for (const auto& [a, b] : pairs) ++count[a], ++count[b];
+  for (size_t c = 0; c < count.size(); ++c) EXPECT_GE(count[c], 1) << "camera " << c;
+}
+
+}  // namespace
+}  // namespace facecap
