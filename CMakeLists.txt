@@ -40,6 +40,7 @@ find_package(CLI11 REQUIRED)
 add_subdirectory(core)
 add_subdirectory(capture)
 add_subdirectory(reconstruct)
+add_subdirectory(landmarks)
 add_subdirectory(select)
 add_subdirectory(app)
 

@@ -3,6 +3,7 @@ add_executable(facecap
   command_capture.cc
   command_curvature.cc
   command_demo.cc
+  command_landmarks.cc
   command_evaluate.cc
   command_reconstruct.cc
   command_register.cc
@@ -15,3 +16,4 @@ set_target_properties(facecap PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY
 # The demo finds configs/synth/default.yaml in the source tree.
 target_compile_definitions(facecap PRIVATE FACECAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(facecap PRIVATE facecap_reconstruct)
+target_link_libraries(facecap PRIVATE facecap_landmarks)

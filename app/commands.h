@@ -6,6 +6,7 @@ namespace facecap {
 int RunCaptureCommand(int argc, char** argv);
 int RunCurvatureCommand(int argc, char** argv);
 int RunDemoCommand(int argc, char** argv);
+int RunLandmarksCommand(int argc, char** argv);
 int RunEvaluateCommand(int argc, char** argv);
 int RunReconstructCommand(int argc, char** argv);
 int RunRegisterCommand(int argc, char** argv);

@@ -27,6 +27,8 @@ const Command kCommands[] = {
      "measure a stage's output against a synthetic session's ground truth (goal table)"},
     {"reconstruct", facecap::RunReconstructCommand,
      "from a captured session to one tracked mesh sequence (stereo, COLMAP, tracking)"},
+    {"landmarks", facecap::RunLandmarksCommand,
+     "inner eye corners and scale: 2D per view, triangulated onto the mesh, or from a bare mesh"},
     {"register", facecap::RunRegisterCommand,
      "register independently meshed frames into one topology (non-rigid ICP) -> PLY + PC2"},
     {"select", facecap::RunSelectCommand,

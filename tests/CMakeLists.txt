@@ -74,9 +74,19 @@ facecap_add_test(tracking_test reconstruct/tracking_test.cc LIBS facecap_reconst
 facecap_add_test(tracking_slow_test reconstruct/tracking_test.cc LABELS slow
   LIBS facecap_reconstruct facecap_capture)
 target_compile_definitions(tracking_slow_test PRIVATE FACECAP_SLOW_TESTS)
+facecap_add_test(mesh_landmarks_test landmarks/mesh_landmarks_test.cc LIBS facecap_landmarks facecap_capture)
 facecap_add_test(evaluate_reconstruct_test reconstruct/evaluate_reconstruct_test.cc
   LIBS facecap_reconstruct facecap_capture nlohmann_json::nlohmann_json)
+# JPEG photographs for the 2D detector's test are read with OpenCV's imgcodecs.
+find_package(OpenCV REQUIRED COMPONENTS imgcodecs)
+facecap_add_test(face_detector_test landmarks/face_detector_test.cc
+  LIBS facecap_landmarks facecap_capture facecap_opencv opencv_imgcodecs dlib::dlib)
 facecap_add_test(evaluate_cli_test app/evaluate_cli_test.cc
   LIBS facecap_reconstruct facecap_capture nlohmann_json::nlohmann_json)
 facecap_add_test(reconstruct_stage_test reconstruct/reconstruct_stage_test.cc
   LIBS facecap_reconstruct facecap_capture nlohmann_json::nlohmann_json)
+facecap_add_test(landmarks_stage_test landmarks/landmarks_stage_test.cc
+  LIBS facecap_landmarks facecap_capture nlohmann_json::nlohmann_json)
+facecap_add_test(landmarks_cli_test app/landmarks_cli_test.cc LIBS facecap_capture)
+facecap_add_test(multiview_landmarks_test landmarks/multiview_landmarks_test.cc
+  LIBS facecap_landmarks facecap_capture)

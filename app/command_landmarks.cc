@@ -1,0 +1,106 @@
+// `facecap landmarks SESSION` and `facecap landmarks --mesh M.ply --out L.json`: the inner eye
+// corners (and other anthropometric landmarks) and the scale (landmarks/landmarks_stage.h).
+#include <cstdio>
+#include <string>
+
+#include "app/cli_common.h"
+#include "app/commands.h"
+#include "core/error.h"
+#include "landmarks/landmarks_stage.h"
+
+namespace facecap {
+
+int RunLandmarksCommand(int argc, char** argv) {
+  CLI::App app(
+      "Find the inner eye corners (endocanthion left/right), outer eye corners, nose tip and mouth "
+      "corners and the scale. With SESSION: dlib's 68-point model in every camera on a few frames, "
+      "triangulated and snapped onto SESSION/reconstruct/sequence.ply/.pc2; writes "
+      "SESSION/landmarks/ (landmarks.json, landmarks.png, report.json). With --mesh: from the "
+      "mesh's shape alone (any pose and scale); writes --out.",
+      "landmarks");
+  std::string session, mesh, out, units, population, anthropometry;
+  LandmarksStageOptions options;
+  double mm_per_unit = 0;
+  bool quiet = false, verbose = false;
+  app.add_option("SESSION", session, "Session folder (or its session.yaml)");
+  app.add_option("--mesh", mesh, "A face mesh (PLY or OBJ): the mesh-only path");
+  app.add_option("--out", out, "landmarks.json to write (with --mesh)");
+  app.add_option("--units", units,
+                 "Unit of the --mesh coordinates when known: mm, cm, m (the width is then "
+                 "measured); default: unknown, mm_per_unit from the width");
+  app.add_option("--mm-per-unit", mm_per_unit, "Millimetres per mesh unit when known (--mesh)");
+  app.add_option("--population", population,
+                 "Population of configs/anthropometry.yaml for the intercanthal width")
+      ->capture_default_str();
+  app.add_option("--anthropometry", anthropometry, "Another anthropometry.yaml");
+  app.add_option("--frames", options.frames, "Sequence frames used (SESSION)")
+      ->capture_default_str();
+  app.add_option("--upsample", options.detector.upsample,
+                 "Double the images this many times before face detection (small faces)")
+      ->capture_default_str();
+  app.add_option("--max-residual-px", options.multiview.triangulation.max_residual_px,
+                 "Drop the worst view while its reprojection residual exceeds this")
+      ->capture_default_str();
+  app.add_option("--max-deviation-mm", options.multiview.max_frame_deviation_mm,
+                 "Reject a frame's estimate this far from the median over the frames")
+      ->capture_default_str();
+  app.add_option("--surface-fit", options.multiview.fit_on_surface,
+                 "After snapping, fit the surface point to the detections (true/false)")
+      ->capture_default_str();
+  app.add_option("--max-surface-distance-mm", options.multiview.max_surface_distance_mm,
+                 "Reject a triangulated point this far from the mesh")
+      ->capture_default_str();
+  AddLogFlags(app, &quiet, &verbose);
+  if (const int code = ParseCommand(app, argc, argv); code >= 0) return code;
+  ApplyLogFlags(quiet, verbose);
+  if (session.empty() == mesh.empty()) {
+    std::fprintf(stderr,
+                 "facecap landmarks: error: give either SESSION or --mesh M.ply --out "
+                 "L.json (see --help)\n");
+    return 2;
+  }
+  if (!mesh.empty()) {
+    if (out.empty()) {
+      std::fprintf(stderr, "facecap landmarks: error: --mesh needs --out L.json\n");
+      return 2;
+    }
+    MeshLandmarksJob job;
+    job.mesh_path = mesh;
+    job.out_path = out;
+    job.population = population;
+    job.anthropometry_path = anthropometry;
+    if (!units.empty()) {
+      if (units == "mm")
+        job.mm_per_unit = 1.0;
+      else if (units == "cm")
+        job.mm_per_unit = 10.0;
+      else if (units == "m")
+        job.mm_per_unit = 1000.0;
+      else
+        throw InvalidInput("--units '" + units + "': give mm, cm or m");
+    }
+    if (mm_per_unit != 0) {
+      if (job.mm_per_unit) throw InvalidInput("give --units or --mm-per-unit, not both");
+      if (!(mm_per_unit > 0)) throw InvalidInput("--mm-per-unit must be positive");
+      job.mm_per_unit = mm_per_unit;
+    }
+    const MeshLandmarksSummary summary = RunMeshLandmarksJob(job);
+    if (!quiet) std::printf("%s", summary.ToText().c_str());
+    std::printf("wrote %s\n", out.c_str());
+    return 0;
+  }
+  if (!out.empty() || !units.empty() || mm_per_unit != 0) {
+    std::fprintf(stderr,
+                 "facecap landmarks: error: --out, --units and --mm-per-unit go with "
+                 "--mesh (a session writes SESSION/landmarks/, in the rig's mm)\n");
+    return 2;
+  }
+  options.population = population;
+  options.anthropometry_path = anthropometry;
+  const LandmarksStageResult result = RunLandmarksStage(session, options);
+  if (!quiet) std::printf("%s", result.ToText().c_str());
+  std::printf("wrote %s/ (landmarks.json, landmarks.png, report.json)\n", result.out_dir.c_str());
+  return 0;
+}
+
+}  // namespace facecap

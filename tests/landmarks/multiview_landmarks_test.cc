@@ -1,0 +1,144 @@
+// Triangulation, snapping and fusion over frames, from detections made by projecting known
+// vertices of a moving mesh into a calibrated rig (with pixel noise, a wrong view and a wrong
+// frame): the fused landmark is the true vertex, the wrong view is dropped and the wrong frame
+// rejected by the stability test.
+#include "landmarks/multiview_landmarks.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <random>
+
+#include "capture/canonical_face.h"
+#include "core/error.h"
+
+namespace facecap {
+namespace {
+
+struct Scene {
+  CameraRig rig;
+  MeshSequence sequence;
+};
+
+// The refined canonical face moving rigidly (the head turning by up to 6 degrees and shifting by
+// up to 8 mm) over 6 frames, filmed by the 3-camera arc.
+Scene MakeScene() {
+  Scene scene;
+  ArcRigOptions rig_options;
+  rig_options.camera_count = 3;
+  scene.rig = MakeArcRig(rig_options);
+  const RefinedFace face = RefineFace(LoadCanonicalFace(), 8000);
+  scene.sequence = MeshSequence(face.mesh);
+  const PositionsD rest = MeshPositions(face.mesh);
+  for (int f = 1; f < 6; ++f) {
+    const Eigen::Matrix3d R =
+        Eigen::AngleAxisd(0.02 * f, Eigen::Vector3d(0.3, 1, 0.1).normalized()).toRotationMatrix();
+    const Eigen::Vector3d t(1.5 * f, -0.8 * f, 0.5 * f);
+    PositionsF frame(rest.rows(), 3);
+    for (Eigen::Index v = 0; v < rest.rows(); ++v) {
+      frame.row(v) = (R * rest.row(v).transpose() + t).cast<float>().transpose();
+    }
+    scene.sequence.AddFrame(frame);
+  }
+  return scene;
+}
+
+Eigen::Vector3d VertexAt(const MeshSequence& sequence, int frame, int v) {
+  return sequence.Frame(frame).row(v).cast<double>().transpose();
+}
+
+TEST(MultiViewLandmarksTest, FusesFramesRejectsAWrongViewAndAWrongFrame) {
+  const Scene scene = MakeScene();
+  const int left = kCanonicalEndocanthionLeft, right = kCanonicalEndocanthionRight;
+  // A vertex about 4 mm from the left corner: where a wrong detection puts it in frame 3.
+  int wrong = -1;
+  for (int v = 0; v < scene.sequence.num_vertices(); ++v) {
+    const double d = (VertexAt(scene.sequence, 0, v) - VertexAt(scene.sequence, 0, left)).norm();
+    if (d > 3.5 && d < 4.5) {
+      wrong = v;
+      break;
+    }
+  }
+  ASSERT_GE(wrong, 0);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.5);
+  std::vector<FrameDetections> detections;
+  for (int f = 0; f < 6; ++f) {
+    FrameDetections frame;
+    frame.sequence_frame = f;
+    for (int c = 0; c < 3; ++c) {
+      FaceDetection2d d;
+      d.score = 1.0;
+      for (auto& p : d.points) p.setZero();
+      const Camera& camera = scene.rig.cameras[c];
+      d.points[42] = camera.Project(VertexAt(scene.sequence, f, f == 3 ? wrong : left)) +
+                     Eigen::Vector2d(noise(rng), noise(rng));
+      d.points[39] = camera.Project(VertexAt(scene.sequence, f, right)) +
+                     Eigen::Vector2d(noise(rng), noise(rng));
+      // Frame 2: camera 0 misplaces the right corner by 25 px.
+      if (f == 2 && c == 0) d.points[39] += Eigen::Vector2d(25.0, -10.0);
+      frame.views.push_back(d);
+    }
+    detections.push_back(frame);
+  }
+  for (const bool fit_on_surface : {false, true}) {
+    MultiViewLandmarkOptions options;
+    options.fit_on_surface = fit_on_surface;
+    SCOPED_TRACE(fit_on_surface ? "fit on the surface" : "nearest surface point");
+    const std::vector<LandmarkEstimate> found =
+        TriangulateLandmarks(scene.rig, scene.sequence, detections,
+                             {"endocanthion_left", "endocanthion_right"}, options);
+    ASSERT_EQ(found.size(), 2u);
+    const LandmarkEstimate& l = found[0];
+    const LandmarkEstimate& r = found[1];
+    const double left_mm = (l.surface_point - VertexAt(scene.sequence, 0, left)).norm();
+    const double right_mm = (r.surface_point - VertexAt(scene.sequence, 0, right)).norm();
+    std::printf(
+        "%s: left %.3f mm (vertex %d, truth %d, %d used, %d rejected), right %.3f mm (vertex "
+        "%d, truth %d, %.2f views)\n",
+        fit_on_surface ? "surface fit" : "nearest point", left_mm, l.vertex, left, l.frames_used,
+        l.frames_rejected, right_mm, r.vertex, right, r.mean_views);
+    // 0.5 px of noise at 1 px = 0.6 mm, over 3 views and 5-6 frames: well under 0.5 mm.
+    EXPECT_LT(left_mm, 0.5);
+    EXPECT_LT(right_mm, 0.5);
+    EXPECT_EQ(l.frames_rejected, 1);  // frame 3
+    EXPECT_EQ(l.frames_used, 5);
+    EXPECT_EQ(r.frames_used, 6);
+    EXPECT_LT(r.mean_views, 3.0);  // frame 2's camera 0 dropped
+    EXPECT_EQ(l.vertex, left);
+    EXPECT_EQ(r.vertex, right);
+  }
+}
+
+TEST(MultiViewLandmarksTest, TooFewViewsGiveNoLandmarkAndSayWhy) {
+  const Scene scene = MakeScene();
+  std::vector<FrameDetections> detections(1);
+  detections[0].sequence_frame = 0;
+  detections[0].views.resize(3);
+  FaceDetection2d d;
+  for (auto& p : d.points) p.setZero();
+  detections[0].views[1] = d;  // one view only
+  std::vector<std::string> failures;
+  const auto found = TriangulateLandmarks(scene.rig, scene.sequence, detections,
+                                          {"endocanthion_left"}, {}, &failures);
+  EXPECT_TRUE(found.empty());
+  ASSERT_EQ(failures.size(), 1u);
+  EXPECT_NE(failures[0].find("endocanthion_left"), std::string::npos);
+}
+
+TEST(MultiViewLandmarksTest, InvalidInputs) {
+  const Scene scene = MakeScene();
+  std::vector<FrameDetections> detections(1);
+  detections[0].views.resize(2);  // the rig has 3 cameras
+  EXPECT_THROW(TriangulateLandmarks(scene.rig, scene.sequence, detections, {"pronasale"}),
+               InvalidInput);
+  detections[0].views.resize(3);
+  EXPECT_THROW(TriangulateLandmarks(scene.rig, scene.sequence, detections, {"glabella"}),
+               InvalidInput);
+  detections[0].sequence_frame = 6;
+  EXPECT_THROW(TriangulateLandmarks(scene.rig, scene.sequence, detections, {"pronasale"}),
+               InvalidInput);
+}
+
+}  // namespace
+}  // namespace facecap
