@@ -70,8 +70,9 @@ TEST(Landmarks, RoundTrip) {
     EXPECT_EQ(read.landmarks[i].name, set.landmarks[i].name);
     EXPECT_EQ(read.landmarks[i].vertex, set.landmarks[i].vertex);
     ASSERT_EQ(read.landmarks[i].position.has_value(), set.landmarks[i].position.has_value());
-    if (set.landmarks[i].position)
+    if (set.landmarks[i].position) {
       EXPECT_EQ(*read.landmarks[i].position, *set.landmarks[i].position);
+    }
   }
   EXPECT_EQ(read.Find("pronasale"), &read.landmarks[2]);
   EXPECT_EQ(read.Find("subnasale"), nullptr);

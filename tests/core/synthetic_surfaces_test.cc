@@ -142,8 +142,12 @@ TEST(SyntheticSurfaces, TorusTruthAtEachVertex) {
     ASSERT_NEAR(s.truth.K[v], b / r, 1e-9) << "vertex " << v;
     ASSERT_NEAR(s.truth.H[v], 0.5 * (1 / r + b), 1e-9) << "vertex " << v;
     // Outside (rho > R) the torus is convex (K > 0), inside it is saddle-shaped (K < 0).
-    if (rho > R + 1e-6) ASSERT_GT(s.truth.K[v], 0) << "vertex " << v;
-    if (rho < R - 1e-6) ASSERT_LT(s.truth.K[v], 0) << "vertex " << v;
+    if (rho > R + 1e-6) {
+      ASSERT_GT(s.truth.K[v], 0) << "vertex " << v;
+    }
+    if (rho < R - 1e-6) {
+      ASSERT_LT(s.truth.K[v], 0) << "vertex " << v;
+    }
   }
 }
 

@@ -228,7 +228,9 @@ TEST(RangeOfMotionCrease, ClustersWithoutCharacteristicPoints) {
   EXPECT_EQ(free.curves[0].from_point, -1);
   EXPECT_EQ(free.curves[0].to_point, -1);
   for (const int v : free.curves[0].path) {
-    if (std::abs(s.frame0(v, 1)) < 7.5) EXPECT_LE(std::abs(Offset(s, v)), 1.0) << "vertex " << v;
+    if (std::abs(s.frame0(v, 1)) < 7.5) {
+      EXPECT_LE(std::abs(Offset(s, v)), 1.0) << "vertex " << v;
+    }
   }
   EXPECT_GE(std::abs(s.frame0(free.curves[0].from_vertex, 1)), 13.0);
   EXPECT_GE(std::abs(s.frame0(free.curves[0].to_vertex, 1)), 13.0);

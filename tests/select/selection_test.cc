@@ -119,7 +119,9 @@ TEST(Selection, PaperRolesInEachSegment) {
     if (first_role[p.segment] < 0) first_role[p.segment] = static_cast<int>(p.role);
   }
   for (const auto& q : s.quotas) {
-    if (q.quota > 0) EXPECT_EQ(first_role[q.segment], static_cast<int>(PointRole::kDeepest));
+    if (q.quota > 0) {
+      EXPECT_EQ(first_role[q.segment], static_cast<int>(PointRole::kDeepest));
+    }
   }
   for (const auto& p : s.points) {
     if (p.role == PointRole::kEdge) {
