@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -257,7 +256,6 @@ std::string SynthSummary::ToText() const {
 
 namespace {
 
-double ProcessCpuSeconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
 
 // Box-downsamples by an integer factor.
 Image Downsample(const Image& image, int factor) {

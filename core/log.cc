@@ -1,10 +1,12 @@
 #include "core/log.h"
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <cstdio>
 #include <mutex>
+#include <sstream>
 
 namespace facecap {
 namespace {
@@ -90,6 +92,26 @@ void Progress::Draw(int64_t done, bool final) {
                  state_->watch.Seconds());
   }
   std::fflush(stderr);
+}
+
+std::string FormatFixed(double value, int digits) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(digits);
+  s << value;
+  return s.str();
+}
+
+double ProcessCpuSeconds(bool include_children) {
+  double seconds = 0.0;
+  for (const int who : {RUSAGE_SELF, RUSAGE_CHILDREN}) {
+    if (who == RUSAGE_CHILDREN && !include_children) continue;
+    rusage usage{};
+    getrusage(who, &usage);
+    seconds += usage.ru_utime.tv_sec + usage.ru_stime.tv_sec +
+               1e-6 * (usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+  }
+  return seconds;
 }
 
 }  // namespace facecap

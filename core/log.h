@@ -40,6 +40,13 @@ class Progress {
   State* state_;
 };
 
+// `value` with `digits` digits after the point ("0.281"), for reports and tables.
+std::string FormatFixed(double value, int digits);
+
+// CPU seconds (user + system, all threads) this process has used; with include_children, also
+// those of the child processes it has waited for (COLMAP).
+double ProcessCpuSeconds(bool include_children = false);
+
 // Wall time since construction, in seconds.
 class Stopwatch {
  public:

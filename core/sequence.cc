@@ -178,8 +178,9 @@ void WritePc2(const std::string& path, const PointCache& cache) {
   });
 }
 
-void WriteSequencePc2(const std::string& path, const MeshSequence& sequence) {
+void WriteSequencePc2(const std::string& path, const MeshSequence& sequence, float start_frame) {
   PointCache cache;
+  cache.start_frame = start_frame;
   cache.num_points = sequence.num_vertices();
   cache.num_samples = sequence.num_frames();
   cache.sample_rate = sequence.sample_rate();

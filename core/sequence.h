@@ -62,7 +62,9 @@ struct PointCache {
 PointCache ReadPc2(const std::string& path);
 // Writes atomically; throws IoError.
 void WritePc2(const std::string& path, const PointCache& cache);
-void WriteSequencePc2(const std::string& path, const MeshSequence& sequence);
+// start_frame: the PC2 header's start frame (e.g. the first synchronized frame of a take).
+void WriteSequencePc2(const std::string& path, const MeshSequence& sequence,
+                      float start_frame = 0.0f);
 
 // Loads a sequence from:
 //  - a single mesh file (one frame; with `cache_path`, a topology whose frames come from a PC2);

@@ -39,12 +39,6 @@ void LandmarksStageOptions::Check() const {
 
 namespace {
 
-std::string Fixed(double value, int decimals) {
-  std::ostringstream out;
-  out << std::fixed << std::setprecision(decimals) << value;
-  return out.str();
-}
-
 std::string RequireFile(const fs::path& path, const std::string& writer) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) {
@@ -100,17 +94,17 @@ std::string LandmarksStageResult::ToText() const {
   for (const LandmarkEstimate& l : landmarks) {
     out << "  " << std::left << std::setw(20) << l.name << std::right << " vertex " << l.vertex
         << "  frames " << l.frames_used << " used, " << l.frames_rejected << " rejected, "
-        << l.frames_failed << " failed; spread " << Fixed(l.spread_mm, 2) << " mm, "
-        << Fixed(l.mean_views, 1) << " views, residual " << Fixed(l.mean_residual_px, 2) << " px\n";
+        << l.frames_failed << " failed; spread " << FormatFixed(l.spread_mm, 2) << " mm, "
+        << FormatFixed(l.mean_views, 1) << " views, residual " << FormatFixed(l.mean_residual_px, 2) << " px\n";
   }
   if (mesh_only_left_mm >= 0) {
-    out << "  mesh-only cross-check: its inner eye corners lie " << Fixed(mesh_only_left_mm, 2)
-        << " / " << Fixed(mesh_only_right_mm, 2) << " mm (left / right) from these\n";
+    out << "  mesh-only cross-check: its inner eye corners lie " << FormatFixed(mesh_only_left_mm, 2)
+        << " / " << FormatFixed(mesh_only_right_mm, 2) << " mm (left / right) from these\n";
   }
-  out << "  intercanthal width " << Fixed(intercanthal_mm, 2) << " mm (" << population << ": "
-      << Fixed(population_mean_mm, 1) << " +- " << Fixed(population_sd_mm, 1) << " mm)\n";
+  out << "  intercanthal width " << FormatFixed(intercanthal_mm, 2) << " mm (" << population << ": "
+      << FormatFixed(population_mean_mm, 1) << " +- " << FormatFixed(population_sd_mm, 1) << " mm)\n";
   for (const std::string& w : warnings) out << "  warning: " << w << "\n";
-  out << "  " << Fixed(seconds, 1) << " s\n";
+  out << "  " << FormatFixed(seconds, 1) << " s\n";
   return out.str();
 }
 
@@ -258,8 +252,8 @@ LandmarksStageResult RunLandmarksStage(const std::string& session_dir,
       r.mesh_only_right_mm = (geometric.endocanthion_right_position - right->surface_point).norm();
       if (std::max(r.mesh_only_left_mm, r.mesh_only_right_mm) > options.mesh_only_warning_mm) {
         r.warnings.push_back(
-            "the mesh-only inner eye corners lie " + Fixed(r.mesh_only_left_mm, 1) + " / " +
-            Fixed(r.mesh_only_right_mm, 1) + " mm (left / right) from the image-based ones");
+            "the mesh-only inner eye corners lie " + FormatFixed(r.mesh_only_left_mm, 1) + " / " +
+            FormatFixed(r.mesh_only_right_mm, 1) + " mm (left / right) from the image-based ones");
       }
     } catch (const Error& e) {
       r.warnings.push_back(std::string("mesh-only cross-check failed: ") + e.what());
@@ -273,9 +267,9 @@ LandmarksStageResult RunLandmarksStage(const std::string& session_dir,
   r.population_mean_mm = population.intercanthal_mean_mm;
   r.population_sd_mm = population.intercanthal_sd_mm;
   if (std::abs(r.intercanthal_mm - r.population_mean_mm) > 4 * r.population_sd_mm) {
-    r.warnings.push_back("the measured intercanthal width " + Fixed(r.intercanthal_mm, 1) +
+    r.warnings.push_back("the measured intercanthal width " + FormatFixed(r.intercanthal_mm, 1) +
                          " mm is more than 4 sd from the " + r.population + " mean " +
-                         Fixed(r.population_mean_mm, 1) + " mm: check the rig's scale");
+                         FormatFixed(r.population_mean_mm, 1) + " mm: check the rig's scale");
   }
 
   // The picture: the camera that found the face most often (the middle one on a tie).
@@ -310,7 +304,7 @@ LandmarksStageResult RunLandmarksStage(const std::string& session_dir,
                  std::to_string(first_frame + f.sequence_frame) +
                  "; dots: dlib's 68 points of this view (colour: the named ones)\n"
                  "rings: the fused 3D landmarks reprojected; intercanthal width " +
-                 Fixed(r.intercanthal_mm, 2) + " mm",
+                 FormatFixed(r.intercanthal_mm, 2) + " mm",
              kWhite, 1);
   }
 
@@ -368,16 +362,16 @@ std::string MeshLandmarksSummary::ToText() const {
       << ", right " << f.endocanthion_right << "\n";
   const double width_mm = f.intercanthal_units * f.mm_per_unit;
   if (f.scale_known) {
-    out << "intercanthal width " << Fixed(width_mm, 2) << " mm (measured; " << population
-        << " mean " << Fixed(population_mean_mm, 1) << " mm)\n";
+    out << "intercanthal width " << FormatFixed(width_mm, 2) << " mm (measured; " << population
+        << " mean " << FormatFixed(population_mean_mm, 1) << " mm)\n";
   } else {
     out << "intercanthal width " << std::setprecision(6) << f.intercanthal_units
         << " mesh units -> mm_per_unit " << f.mm_per_unit << " (" << population << " mean "
-        << Fixed(population_mean_mm, 1) << " mm)\n";
+        << FormatFixed(population_mean_mm, 1) << " mm)\n";
   }
-  out << "checks: nose prominence " << Fixed(f.prominence, 3) << ", asymmetry "
-      << Fixed(f.asymmetry, 3) << ", nose depth / width " << Fixed(f.nose_depth_ratio, 2)
-      << ", mirror RMS / size " << Fixed(f.mirror_rms, 4) << "\n";
+  out << "checks: nose prominence " << FormatFixed(f.prominence, 3) << ", asymmetry "
+      << FormatFixed(f.asymmetry, 3) << ", nose depth / width " << FormatFixed(f.nose_depth_ratio, 2)
+      << ", mirror RMS / size " << FormatFixed(f.mirror_rms, 4) << "\n";
   return out.str();
 }
 

@@ -275,14 +275,6 @@ void CheckFinite(const PositionsD& p, const std::string& what) {
   if (!p.allFinite()) throw InvalidInput(what + " has non-finite vertex positions");
 }
 
-std::string Fixed(double value, int digits) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(digits);
-  s << value;
-  return s.str();
-}
-
 }  // namespace
 
 ReconstructEvaluation EvaluateReconstruct(const std::string& session_folder,
@@ -605,35 +597,35 @@ std::string ReconstructEvaluation::ToText() const {
     << first_frame - truth_offset + frame_count - 1 << "), reference " << reference_frame << "; "
     << tracked_vertices << " tracked vertices, " << reference_vertices
     << " in the reference mesh\n";
-  s << "alignment      RMS " << Fixed(alignment_rms_mm, 3) << " mm over " << cameras.size()
+  s << "alignment      RMS " << FormatFixed(alignment_rms_mm, 3) << " mm over " << cameras.size()
     << " cameras\n";
   s << "cameras        name   reproj px  centre mm  rot deg  focal %  pp px  sync frames\n";
   for (const CameraEvaluation& c : cameras) {
     s << "               " << std::left << std::setw(6) << c.name << std::right << std::setw(10)
-      << (c.reprojection_rms_px >= 0 ? Fixed(c.reprojection_rms_px, 3) : std::string("-"))
-      << std::setw(11) << Fixed(c.centre_error_mm, 3) << std::setw(9)
-      << Fixed(c.rotation_error_deg, 3) << std::setw(9) << Fixed(c.focal_error_percent, 3)
-      << std::setw(7) << Fixed(c.principal_point_error_px, 2) << std::setw(13)
+      << (c.reprojection_rms_px >= 0 ? FormatFixed(c.reprojection_rms_px, 3) : std::string("-"))
+      << std::setw(11) << FormatFixed(c.centre_error_mm, 3) << std::setw(9)
+      << FormatFixed(c.rotation_error_deg, 3) << std::setw(9) << FormatFixed(c.focal_error_percent, 3)
+      << std::setw(7) << FormatFixed(c.principal_point_error_px, 2) << std::setw(13)
       << c.sync_error_frames << "\n";
   }
-  s << "geometry       reference RMS " << Fixed(reference_geometry.rms_mm, 3) << " mm, p95 "
-    << Fixed(reference_geometry.p95_mm, 3) << ", max " << Fixed(reference_geometry.max_mm, 3)
-    << ", mean signed " << Fixed(reference_geometry.mean_signed_mm, 3) << "; tracked RMS "
-    << Fixed(tracked_geometry.rms_mm, 3) << ", p95 " << Fixed(tracked_geometry.p95_mm, 3)
-    << ", max " << Fixed(tracked_geometry.max_mm, 3) << "\n";
-  s << "refit          reference RMS " << Fixed(reference_geometry_refit.rms_mm, 3)
-    << " mm after a rigid refit onto the truth (" << Fixed(refit_rotation_deg, 3) << " deg, "
-    << Fixed(refit_translation_mm, 3) << " mm at the centroid)\n";
-  s << "coverage       " << Fixed(100.0 * coverage, 1)
-    << " % of the seen area (seen: " << Fixed(100.0 * seen_area_fraction, 1)
+  s << "geometry       reference RMS " << FormatFixed(reference_geometry.rms_mm, 3) << " mm, p95 "
+    << FormatFixed(reference_geometry.p95_mm, 3) << ", max " << FormatFixed(reference_geometry.max_mm, 3)
+    << ", mean signed " << FormatFixed(reference_geometry.mean_signed_mm, 3) << "; tracked RMS "
+    << FormatFixed(tracked_geometry.rms_mm, 3) << ", p95 " << FormatFixed(tracked_geometry.p95_mm, 3)
+    << ", max " << FormatFixed(tracked_geometry.max_mm, 3) << "\n";
+  s << "refit          reference RMS " << FormatFixed(reference_geometry_refit.rms_mm, 3)
+    << " mm after a rigid refit onto the truth (" << FormatFixed(refit_rotation_deg, 3) << " deg, "
+    << FormatFixed(refit_translation_mm, 3) << " mm at the centroid)\n";
+  s << "coverage       " << FormatFixed(100.0 * coverage, 1)
+    << " % of the seen area (seen: " << FormatFixed(100.0 * seen_area_fraction, 1)
     << " % of the true face)\n";
-  s << "drift          last frame RMS " << Fixed(last_drift.rms_mm, 3) << " mm, p95 "
-    << Fixed(last_drift.p95_mm, 3) << ", max " << Fixed(last_drift.max_mm, 3) << "; footpoint RMS "
-    << Fixed(frames.back().footpoint_drift.rms_mm, 3) << "\n";
+  s << "drift          last frame RMS " << FormatFixed(last_drift.rms_mm, 3) << " mm, p95 "
+    << FormatFixed(last_drift.p95_mm, 3) << ", max " << FormatFixed(last_drift.max_mm, 3) << "; footpoint RMS "
+    << FormatFixed(frames.back().footpoint_drift.rms_mm, 3) << "\n";
   s << "timing         "
-    << (seconds_per_frame ? Fixed(*seconds_per_frame, 3) + " s per frame"
+    << (seconds_per_frame ? FormatFixed(*seconds_per_frame, 3) + " s per frame"
                           : std::string("not reported"))
-    << (seconds_total ? ", " + Fixed(*seconds_total, 1) + " s in total" : std::string()) << "\n";
+    << (seconds_total ? ", " + FormatFixed(*seconds_total, 1) + " s in total" : std::string()) << "\n";
   s << "\n"
     << std::left << std::setw(44) << "goal (issue 5)" << std::right << std::setw(10) << "goal"
     << std::setw(12) << "measured"
@@ -641,7 +633,7 @@ std::string ReconstructEvaluation::ToText() const {
   for (const GoalCheck& g : goals) {
     s << std::left << std::setw(44) << g.figure << std::right << std::setw(10)
       << ("<= " + FormatNumber(g.goal) + " " + g.unit) << std::setw(12)
-      << (g.reported ? Fixed(g.measured, 3) + " " + g.unit : "-") << "  "
+      << (g.reported ? FormatFixed(g.measured, 3) + " " + g.unit : "-") << "  "
       << (!g.reported ? "not reported"
           : g.pass    ? "pass"
                       : "FAIL")
@@ -768,9 +760,9 @@ Image EvaluationPicture(const ReconstructEvaluation& r, const Mesh& reference,
                ": signed distance to the true surface (red = outside)",
            ink, 2);
   DrawText(picture, 12, 32,
-           "RMS " + Fixed(r.reference_geometry.rms_mm, 3) + " mm  p95 " +
-               Fixed(r.reference_geometry.p95_mm, 3) + "  max " +
-               Fixed(r.reference_geometry.max_mm, 3) + "  coverage " + Fixed(100 * r.coverage, 1) +
+           "RMS " + FormatFixed(r.reference_geometry.rms_mm, 3) + " mm  p95 " +
+               FormatFixed(r.reference_geometry.p95_mm, 3) + "  max " +
+               FormatFixed(r.reference_geometry.max_mm, 3) + "  coverage " + FormatFixed(100 * r.coverage, 1) +
                " %",
            ink, 2);
 
@@ -785,7 +777,7 @@ Image EvaluationPicture(const ReconstructEvaluation& r, const Mesh& reference,
   for (const double value : {-limit, 0.0, limit}) {
     const int x = bar_x + static_cast<int>(std::lround((value / limit + 1.0) / 2.0 * (bar_w - 1)));
     FillRect(picture, x, top + 24 + bar_h, 1, 6, ink);
-    const std::string label = (value > 0 ? "+" : "") + Fixed(value, 2);
+    const std::string label = (value > 0 ? "+" : "") + FormatFixed(value, 2);
     const int tw = TextSize(label, 2)[0];
     DrawText(picture, std::clamp(x - tw / 2, 0, w - tw), top + 24 + bar_h + 10, label, ink, 2);
   }
@@ -802,7 +794,7 @@ Image EvaluationPicture(const ReconstructEvaluation& r, const Mesh& reference,
     DrawText(picture, px0 - 30, top, "RMS per frame, mm: drift (red), geometry (blue)", ink, 1);
     DrawLine(picture, px0, py0, px0, py1, ink, 1.0);
     DrawLine(picture, px0, py1, px1, py1, ink, 1.0);
-    DrawText(picture, px0 - 36, py0 - 3, Fixed(y_max, 2), ink, 1);
+    DrawText(picture, px0 - 36, py0 - 3, FormatFixed(y_max, 2), ink, 1);
     DrawText(picture, px0 - 12, py1 - 3, "0", ink, 1);
     DrawText(picture, px0, py1 + 6, std::to_string(r.frames.front().frame), ink, 1);
     const std::string last = std::to_string(r.frames.back().frame);

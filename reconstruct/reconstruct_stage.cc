@@ -1,7 +1,5 @@
 #include "reconstruct/reconstruct_stage.h"
 
-#include <sys/resource.h>
-
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -51,26 +49,6 @@ double ReconstructResult::SecondsPerTrackedFrame() const {
 }
 
 namespace {
-
-std::string Fixed(double value, int digits) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(digits);
-  s << value;
-  return s.str();
-}
-
-// CPU seconds of this process and of the children it waited for (COLMAP).
-double CpuSeconds() {
-  double seconds = 0.0;
-  for (const int who : {RUSAGE_SELF, RUSAGE_CHILDREN}) {
-    rusage usage{};
-    getrusage(who, &usage);
-    seconds += usage.ru_utime.tv_sec + usage.ru_stime.tv_sec +
-               1e-6 * (usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
-  }
-  return seconds;
-}
 
 // Percentile (0..1) of `values` (copied, partially sorted).
 double Percentile(std::vector<double> values, double q) {
@@ -268,9 +246,9 @@ std::string ReconstructResult::ToText() const {
     << " cameras)\n";
   if (rig_checked) {
     s << "rig check       " << rig_check.points3d << " points, median reprojection error "
-      << Fixed(rig_check.median_reprojection_error_px, 3) << " px\n";
+      << FormatFixed(rig_check.median_reprojection_error_px, 3) << " px\n";
   }
-  s << "stereo          depth " << Fixed(min_depth_mm, 0) << " to " << Fixed(max_depth_mm, 0)
+  s << "stereo          depth " << FormatFixed(min_depth_mm, 0) << " to " << FormatFixed(max_depth_mm, 0)
     << " mm; valid pixels";
   for (int v : stereo_valid_pixels) s << " " << v;
   s << "\n";
@@ -283,21 +261,21 @@ std::string ReconstructResult::ToText() const {
       residual += q.mean_residual_px;
     }
     s << "tracking        " << quality.size() << " frames, mean coverage "
-      << Fixed(100.0 * coverage / quality.size(), 1) << " %, mean residual "
-      << Fixed(residual / quality.size(), 3) << " px\n";
+      << FormatFixed(100.0 * coverage / quality.size(), 1) << " %, mean residual "
+      << FormatFixed(residual / quality.size(), 3) << " px\n";
   }
-  s << "time            reference " << Fixed(ReferenceSeconds(), 1) << " s (stereo "
-    << Fixed(stereo_seconds, 1) << ", fusion " << Fixed(fusion_seconds, 1) << ", Poisson "
-    << Fixed(poisson_seconds, 1) << ", rig check " << Fixed(rig_check_seconds, 1)
-    << "), tracking " << Fixed(SecondsPerTrackedFrame(), 2) << " s/frame, total "
-    << Fixed(total_seconds, 1) << " s wall, " << Fixed(cpu_seconds, 1) << " CPU-s\n";
+  s << "time            reference " << FormatFixed(ReferenceSeconds(), 1) << " s (stereo "
+    << FormatFixed(stereo_seconds, 1) << ", fusion " << FormatFixed(fusion_seconds, 1) << ", Poisson "
+    << FormatFixed(poisson_seconds, 1) << ", rig check " << FormatFixed(rig_check_seconds, 1)
+    << "), tracking " << FormatFixed(SecondsPerTrackedFrame(), 2) << " s/frame, total "
+    << FormatFixed(total_seconds, 1) << " s wall, " << FormatFixed(cpu_seconds, 1) << " CPU-s\n";
   return s.str();
 }
 
 ReconstructResult RunReconstructStage(const std::string& session_or_yaml,
                                       const ReconstructOptions& options) {
   const Stopwatch total;
-  const double cpu_start = CpuSeconds();
+  const double cpu_start = ProcessCpuSeconds(/*include_children=*/true);
   options.Check();
   ReconstructResult r;
   const SessionConfig session = LoadSessionConfig(session_or_yaml);
@@ -384,8 +362,8 @@ ReconstructResult RunReconstructStage(const std::string& session_or_yaml,
 
   // 3. Dense geometry of the reference frame.
   step = Stopwatch();
-  LogInfo("reconstruct: dense stereo, depth " + Fixed(stereo.min_depth_mm, 0) + " to " +
-          Fixed(stereo.max_depth_mm, 0) + " mm");
+  LogInfo("reconstruct: dense stereo, depth " + FormatFixed(stereo.min_depth_mm, 0) + " to " +
+          FormatFixed(stereo.max_depth_mm, 0) + " mm");
   const StereoDepth depth = ComputeStereoDepth(rig, reference_images, stereo);
   std::vector<DenseView> views;
   for (int c = 0; c < r.cameras; ++c) {
@@ -400,7 +378,7 @@ ReconstructResult RunReconstructStage(const std::string& session_or_yaml,
     throw InvalidInput("reconstruct: stereo found depth in " + std::to_string(views.size()) +
                        " camera(s) of the reference frame (need 2): do neighbouring cameras "
                        "overlap, and is the face within the depth range " +
-                       Fixed(stereo.min_depth_mm, 0) + " to " + Fixed(stereo.max_depth_mm, 0) +
+                       FormatFixed(stereo.min_depth_mm, 0) + " to " + FormatFixed(stereo.max_depth_mm, 0) +
                        " mm?");
   }
   step = Stopwatch();
@@ -448,24 +426,13 @@ ReconstructResult RunReconstructStage(const std::string& session_or_yaml,
   // 5. Outputs.
   WriteMesh(out.File("reference.ply"), reference);
   WriteMesh(out.File("sequence.ply"), tracked.sequence.FrameMesh(0));
-  {
-    PointCache cache;
-    cache.num_points = tracked.sequence.num_vertices();
-    cache.num_samples = tracked.sequence.num_frames();
-    cache.sample_rate = tracked.sequence.sample_rate();
-    cache.start_frame = static_cast<float>(r.first_frame);
-    for (int f = 0; f < tracked.sequence.num_frames(); ++f) {
-      const auto frame = tracked.sequence.Frame(f);
-      cache.xyz.insert(cache.xyz.end(), frame.data(), frame.data() + frame.size());
-    }
-    WritePc2(out.File("sequence.pc2"), cache);
-  }
+  WriteSequencePc2(out.File("sequence.pc2"), tracked.sequence, r.first_frame);
   const int overlay_camera = options.overlay_camera >= 0 ? options.overlay_camera : r.cameras / 2;
   WritePng(out.File("overlay.png"),
            OverlayPicture(rig.cameras[overlay_camera], reference_images[overlay_camera],
                           last_images[overlay_camera], tracked.sequence, r.first_frame));
   r.total_seconds = total.Seconds();
-  r.cpu_seconds = CpuSeconds() - cpu_start;
+  r.cpu_seconds = ProcessCpuSeconds(/*include_children=*/true) - cpu_start;
   WriteTextAtomically(out.File("reconstruct.json"), ResultJson(r, session).dump(2) + "\n");
   out.Commit();
   return r;
