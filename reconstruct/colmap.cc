@@ -728,6 +728,9 @@ void RigCheckOptions::Check() const {
     fail("num_threads", std::to_string(num_threads), "must be -1 (all cores) or positive");
   }
   if (max_features < 100) fail("max_features", std::to_string(max_features), "must be >= 100");
+  if (min_features < 0 || min_features > max_features) {
+    fail("min_features", std::to_string(min_features), "must be in [0, max_features]");
+  }
   if (!(max_median_error_px > 0.0) || !std::isfinite(max_median_error_px)) {
     fail("max_median_error_px", FormatNumber(max_median_error_px), "must be positive");
   }
@@ -932,6 +935,24 @@ double RotationAngleDeg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
   return std::acos(c) * 180.0 / M_PI;
 }
 
+// The feature count COLMAP's feature_extractor logs for the one image it read ("Features: N");
+// -1 when the log has no such line (another COLMAP version's wording).
+int FeatureCountInLog(const std::string& log_path) {
+  std::ifstream in(log_path);
+  std::string line;
+  int count = -1;
+  while (std::getline(in, line)) {
+    const auto at = line.find("Features:");
+    if (at == std::string::npos) continue;
+    try {
+      count = std::stoi(line.substr(at + 9));
+    } catch (const std::exception&) {
+      count = -1;
+    }
+  }
+  return count;
+}
+
 }  // namespace
 
 void ExtractAndMatchFeatures(const ColmapWorkspace& workspace, const RigCheckOptions& options) {
@@ -954,6 +975,7 @@ void ExtractAndMatchFeatures(const ColmapWorkspace& workspace, const RigCheckOpt
     const std::string stem = fs::path(image.name).stem().string();
     const std::string list = workspace.LogsDir() + "/image-list-" + stem + ".txt";
     WriteTextFile(list, image.name + "\n");
+    const std::string log = logs.Next("feature_extractor-" + stem);
     RunColmap("feature_extractor",
               {{"database_path", workspace.DatabasePath()},
                {"image_path", workspace.ImagesDir()},
@@ -963,7 +985,16 @@ void ExtractAndMatchFeatures(const ColmapWorkspace& workspace, const RigCheckOpt
                {"SiftExtraction.use_gpu", "0"},
                {"SiftExtraction.num_threads", threads},
                {"SiftExtraction.max_num_features", std::to_string(options.max_features)}},
-              logs.Next("feature_extractor-" + stem), options.run);
+              log, options.run);
+    // Footage without a face (a lens cap, an empty or dark scene) leaves SIFT next to nothing,
+    // and COLMAP's point_triangulator aborts on such a database: refuse it here, by name.
+    const int features = FeatureCountInLog(log);
+    if (features >= 0 && features < options.min_features) {
+      throw InvalidInput("camera " + stem + ": SIFT found " + std::to_string(features) +
+                         " features in its image of the reference frame (at least " +
+                         std::to_string(options.min_features) +
+                         " needed): is the face in view, lit and in focus?");
+    }
   }
   RunColmap("exhaustive_matcher",
             {{"database_path", workspace.DatabasePath()},
@@ -1112,7 +1143,10 @@ RigCheckReport CheckRigPoses(const ColmapWorkspace& workspace, const RigCheckOpt
     if (options.throw_on_misfit) {
       const CameraCheck& worst = report.cameras[report.worst_camera];
       std::string what;
-      if (worst.check_observations < kMinCheckObservations) {
+      if (worst.check_observations == 0) {
+        what = "none of its features triangulate with the rig's poses: it sees nothing the "
+               "other cameras see (does it overlap its neighbours?), or its pose is wrong";
+      } else if (worst.check_observations < kMinCheckObservations) {
         what = "only " + std::to_string(worst.check_observations) +
                " of its features triangulate with the rig's poses";
       } else {
@@ -1134,8 +1168,8 @@ RigCheckReport CheckRigPoses(const ColmapWorkspace& workspace, const RigCheckOpt
       }
       throw InvalidInput("the rig does not fit the footage: camera " + worst.name + ": " + what +
                          "; median errors of all cameras: " + figures +
-                         ". Recalibrate the rig, or check that " + workspace.ImagesDir() + "/" +
-                         worst.name + ".png was recorded by that camera");
+                         ". Recalibrate the rig, or check that camera " + worst.name +
+                         "'s video was recorded by that camera");
     }
   }
   if (!enough_points) {

@@ -229,6 +229,10 @@ struct RigCheckOptions {
   int num_threads = -1;
   // SIFT features per image at most (COLMAP's default 8192).
   int max_features = 8192;
+  // A camera whose image gives SIFT fewer features than this is refused before matching, as
+  // footage without a face in view (the synthetic face at 640x480 gives 1,100-1,600; a dark,
+  // empty scene next to none).
+  int min_features = 50;
   // The check: every camera's median reprojection error, with the rig's poses and intrinsics
   // held fixed and the points triangulated with lenient thresholds (so that a wrong pose shows
   // as large errors rather than as observations silently dropped), must stay below this. The

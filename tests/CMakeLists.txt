@@ -85,6 +85,8 @@ facecap_add_test(evaluate_cli_test app/evaluate_cli_test.cc
   LIBS facecap_reconstruct facecap_capture nlohmann_json::nlohmann_json)
 facecap_add_test(reconstruct_stage_test reconstruct/reconstruct_stage_test.cc
   LIBS facecap_reconstruct facecap_capture nlohmann_json::nlohmann_json)
+facecap_add_test(reconstruct_errors_test reconstruct/reconstruct_errors_test.cc
+  LIBS facecap_reconstruct facecap_capture)
 facecap_add_test(landmarks_stage_test landmarks/landmarks_stage_test.cc
   LIBS facecap_landmarks facecap_capture nlohmann_json::nlohmann_json)
 facecap_add_test(landmarks_cli_test app/landmarks_cli_test.cc LIBS facecap_capture)
