@@ -1651,12 +1651,43 @@ const std::vector<TimelinePose>& RangeOfMotionPoses() {
   return poses;
 }
 
-Timeline RangeOfMotionTimeline(int frames) {
-  const auto& poses = RangeOfMotionPoses();
+const std::vector<std::string>& CompactRangeOfMotionPoses() {
+  static const std::vector<std::string> poses = [] {
+    std::vector<std::string> list;
+    const size_t fields = ExpressionNames().size();
+    const auto& all = RangeOfMotionPoses();
+    for (size_t i = fields; i < all.size(); ++i) list.push_back(all[i].name);
+    for (const char* field : {"lip_funneler", "lip_suck", "jaw_thrust", "jaw_sideways_right"}) {
+      list.push_back(field);
+    }
+    return list;
+  }();
+  return poses;
+}
+
+Timeline RangeOfMotionTimeline(int frames, const std::vector<std::string>& names) {
+  std::vector<TimelinePose> poses;
+  if (names.empty()) {
+    poses = RangeOfMotionPoses();
+  } else {
+    for (const std::string& name : names) {
+      const auto& all = RangeOfMotionPoses();
+      const auto it = std::find_if(all.begin(), all.end(),
+                                   [&](const TimelinePose& p) { return p.name == name; });
+      if (it == all.end()) {
+        std::string known;
+        for (const TimelinePose& p : all) known += (known.empty() ? "" : ", ") + p.name;
+        throw InvalidInput("range of motion: there is no pose '" + name + "' (poses: " + known +
+                           ")");
+      }
+      poses.push_back(*it);
+    }
+  }
   const int num_poses = static_cast<int>(poses.size());
   if (frames < num_poses) {
-    throw InvalidInput("a range-of-motion timeline needs at least " + std::to_string(num_poses) +
-                       " frames (one per field and combination), got " + std::to_string(frames));
+    throw InvalidInput("a range-of-motion timeline of " + std::to_string(num_poses) +
+                       " poses needs at least " + std::to_string(num_poses) +
+                       " frames (one per pose), got " + std::to_string(frames));
   }
   Timeline timeline;
   timeline.performance = "range_of_motion";
@@ -1913,14 +1944,15 @@ Timeline ParseTimeline(const std::string& yaml_text) {
     throw InvalidInput(std::string("timeline: not valid YAML: ") + e.what());
   }
   if (!root.IsMap()) throw InvalidInput("timeline: expected a map of keys at the top level");
-  const std::set<std::string> known = {"performance", "frames", "frames_per_second",
-                                       "builtin",     "seed",   "keyframes"};
+  const std::set<std::string> known = {"performance", "frames",    "frames_per_second",
+                                       "builtin",     "seed",      "keyframes",
+                                       "poses"};
   for (const auto& entry : root) {
     const std::string key = entry.first.as<std::string>();
     if (!known.count(key)) {
       throw InvalidInput("timeline: unknown key '" + key +
                          "' (expected performance, frames, frames_per_second, builtin, seed, "
-                         "keyframes)");
+                         "keyframes, poses)");
     }
   }
   if (!root["frames"]) throw InvalidInput("timeline: 'frames' is required");
@@ -1934,8 +1966,28 @@ Timeline ParseTimeline(const std::string& yaml_text) {
     throw InvalidInput("timeline: 'seed' applies only to builtin: speech");
   }
   Timeline timeline;
+  if (root["poses"] && builtin != "range_of_motion") {
+    throw InvalidInput("timeline: 'poses' applies only to builtin: range_of_motion");
+  }
   if (builtin == "range_of_motion") {
-    timeline = RangeOfMotionTimeline(frames);
+    std::vector<std::string> poses;
+    if (const YAML::Node list = root["poses"]) {
+      const bool named = list.IsScalar();
+      if (named && list.as<std::string>() == "compact") {
+        poses = CompactRangeOfMotionPoses();
+      } else if (named && list.as<std::string>() == "all") {
+        poses.clear();
+      } else if (!list.IsSequence() || list.size() == 0) {
+        throw InvalidInput(
+            "timeline: 'poses' must be all, compact or a non-empty list of pose names");
+      }
+      if (list.IsSequence()) {
+        for (size_t i = 0; i < list.size(); ++i) {
+          poses.push_back(Scalar<std::string>(list[i], "poses[" + std::to_string(i) + "]"));
+        }
+      }
+    }
+    timeline = RangeOfMotionTimeline(frames, poses);
   } else if (builtin == "speech") {
     timeline = SpeechLikeTimeline(frames, seed);
   } else if (builtin == "none") {

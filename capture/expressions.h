@@ -267,11 +267,23 @@ struct TimelinePose {
 };
 const std::vector<TimelinePose>& RangeOfMotionPoses();
 
-// The range of motion: each pose of RangeOfMotionPoses() in turn, ramping up from and back down
-// to neutral (a pose spread over L frames has weights sin(pi (k + 1) / (L + 1)), k < L; poses
-// share the frames as evenly as possible). Needs frames >= RangeOfMotionPoses().size() (58):
-// throws InvalidInput naming the minimum otherwise. 30 frames per second.
-Timeline RangeOfMotionTimeline(int frames);
+// The range of motion: each pose of RangeOfMotionPoses() in turn (or only those named in
+// `poses`, in that order), ramping up from and back down to neutral (a pose spread over L frames
+// has weights sin(pi (k + 1) / (L + 1)), k < L; poses share the frames as evenly as possible).
+// Needs frames >= the number of poses (58 for all): throws InvalidInput naming the minimum
+// otherwise, and for a pose name that is not in RangeOfMotionPoses(). 30 frames per second.
+// Pace: a real face needs about a third of a second for a large motion (the jaw opens 25 mm at
+// the chin at 150-250 mm/s at most), so L >= 10 at 30 fps; with fewer frames per pose the
+// performance moves faster than a face can (SynthSummary reports its peak vertex speed), which
+// frame-to-frame tracking is not built to follow.
+Timeline RangeOfMotionTimeline(int frames, const std::vector<std::string>& poses = {});
+
+// The compact range of motion, the synthetic sessions' default: the 12 combinations of
+// RangeOfMotionPoses() followed by the four mouth and jaw motions none of them holds
+// (lip_funneler, lip_suck, jaw_thrust, jaw_sideways_right). Every field but a few one-sided ones
+// moves in it; at 10 frames per pose it takes 160 frames (5.3 s), where all 58 poses would take
+// 580.
+const std::vector<std::string>& CompactRangeOfMotionPoses();
 
 // A speech-like performance for held-out evaluation, 30 frames per second: phrases of 4-10
 // syllables at 3-6 syllables per second separated by pauses of 0.35-0.75 s (the jaw opens once
@@ -299,6 +311,8 @@ Timeline KeyframeTimeline(const std::vector<ExpressionKeyframe>& keyframes, int 
 //   frames: 120                # required, >= 1
 //   frames_per_second: 30      # optional
 //   builtin: speech            # optional: range_of_motion | speech | none (default none)
+//   poses: compact             # optional, range_of_motion only: all (default) | compact |
+//                              #   a list of pose names ([shout, anger, ...]), in order
 //   seed: 1                    # optional, speech only
 //   keyframes:                 # optional; each {frame, field, weight}; with a builtin, the
 //     - {frame: 0, field: jaw_drop, weight: 0}    # fields named here replace its columns

@@ -54,6 +54,11 @@ Timeline BuildTimeline(const SynthOptions& options) {
     }
     if (!node.IsMap()) throw InvalidInput("synth performance: expected a map of timeline keys");
   }
+  // The synthetic sessions' range of motion is the compact one unless the config names poses.
+  if (node["builtin"] && node["builtin"].as<std::string>() == "range_of_motion" &&
+      !node["poses"]) {
+    node["poses"] = "compact";
+  }
   node["frames"] = options.frames;
   node["frames_per_second"] = options.frames_per_second;
   // The speech-like performance follows the session's seed unless the timeline gives its own.
@@ -151,12 +156,13 @@ SynthOptions LoadSynthConfig(const std::string& path, const SynthOptions& defaul
     r.Get(s, "face", "relief_mm_max", &o.relief_mm_max);
   }
   if (const YAML::Node s = root["performance"]) {
-    r.CheckKeys(s, "performance", {"frames", "heldout_frames", "builtin", "keyframes", "seed", "name"});
+    r.CheckKeys(s, "performance",
+                {"frames", "heldout_frames", "builtin", "keyframes", "seed", "name", "poses"});
     r.Get(s, "performance", "frames", &o.frames);
     r.Get(s, "performance", "heldout_frames", &o.heldout_frames);
     // The timeline keys go to ParseTimeline (capture/expressions.h), which checks them.
     YAML::Node timeline;
-    for (const char* key : {"builtin", "keyframes", "seed"}) {
+    for (const char* key : {"builtin", "keyframes", "seed", "poses"}) {
       if (s[key]) timeline[key] = s[key];
     }
     if (s["name"]) timeline["performance"] = s["name"];
@@ -236,7 +242,8 @@ std::string SynthSummary::ToText() const {
   s.precision(1);
   s << "session         " << out_dir << "\n"
     << "face            " << vertices << " vertices, performance '" << performance << "', "
-    << frames << " frames\n"
+    << frames << " frames, peak vertex speed " << peak_speed_mm_per_s << " mm/s (frame "
+    << peak_speed_frame << ")\n"
     << "cameras         " << cameras << " x " << width << "x" << height << ", " << video_frames
     << " frames per face video, " << calibration_frames << " per calibration video\n";
   auto list = [](const std::vector<int>& v) {
@@ -520,6 +527,20 @@ SynthSummary RunSynthSession(const SynthOptions& options, const std::string& out
   const MeshSequence sequence = Perform(model, timeline);
   summary.performance = timeline.performance;
   summary.seconds_perform = watch.Seconds();
+  for (int f = 1; f < sequence.num_frames(); ++f) {
+    const double step = (sequence.Frame(f) - sequence.Frame(f - 1)).rowwise().norm().maxCoeff();
+    if (step * options.frames_per_second > summary.peak_speed_mm_per_s) {
+      summary.peak_speed_mm_per_s = step * options.frames_per_second;
+      summary.peak_speed_frame = f;
+    }
+  }
+  if (summary.peak_speed_mm_per_s > SynthSummary::kPlausibleSpeedMmPerS) {
+    LogWarning("synth: the performance moves a vertex at " +
+               FormatNumber(std::round(summary.peak_speed_mm_per_s)) + " mm/s (frame " +
+               std::to_string(summary.peak_speed_frame) +
+               "), faster than a face moves: give it more frames (frame-to-frame tracking "
+               "follows a face, not jumps)");
+  }
 
   ArcRigOptions rig_options = options.rig;
   rig_options.seed = options.seed;
@@ -663,6 +684,8 @@ SynthSummary RunSynthSession(const SynthOptions& options, const std::string& out
     j["frames"] = options.frames;
     j["performance"] = summary.performance;
     j["heldout_frames"] = options.heldout_frames;
+    j["peak_speed_mm_per_s"] = summary.peak_speed_mm_per_s;
+    j["peak_speed_frame"] = summary.peak_speed_frame;
     j["cameras"] = n;
     j["size"] = {options.rig.width, options.rig.height};
     j["supersample"] = options.supersample;

@@ -60,9 +60,11 @@ struct SynthOptions {
   double relief_mm_max = 0.2;
 
   // Performance: a timeline in the YAML format of capture/expressions.h (ParseTimeline); empty =
-  // the built-in range of motion over `frames` frames (which needs at least 58 frames).
+  // the built-in range of motion over `frames` frames. A range of motion without `poses` is the
+  // compact one (CompactRangeOfMotionPoses: 16 poses, so 10 frames each by default, the pace of
+  // a real face; `poses: all` needs 580 frames for that pace).
   std::string timeline_yaml;
-  int frames = 60;
+  int frames = 160;
   // Frames of the held-out speech-like performance (geometry only); 0 = none.
   int heldout_frames = 90;
 
@@ -120,6 +122,13 @@ struct SynthSummary {
   int video_frames = 0;        // frames per face video (lead-in + performance)
   int calibration_frames = 0;  // frames per calibration video
   std::string performance;
+  // The largest frame-to-frame displacement of any vertex in the performance, times the frame
+  // rate (mm/s), and the performance frame it ends at. A face moves at up to 150-250 mm/s
+  // (the chin in a fast jaw opening); above kPlausibleSpeedMmPerS the take is faster than a face
+  // and synth warns.
+  double peak_speed_mm_per_s = 0.0;
+  int peak_speed_frame = 0;
+  static constexpr double kPlausibleSpeedMmPerS = 300.0;
   std::vector<int> face_offsets;         // s_c of the face take
   std::vector<int> calibration_offsets;  // s_c of the calibration take
   // Wall seconds of each part and in total; CPU seconds of the process over the run.

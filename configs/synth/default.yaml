@@ -11,8 +11,10 @@ face:
   relief_mm_max: 0.2
 
 performance:
-  frames: 60                  # frames of the performance
-  builtin: range_of_motion    # range_of_motion (needs >= 58 frames) | speech | none
+  frames: 160                 # frames of the performance (30 per second)
+  builtin: range_of_motion    # range_of_motion | speech | none
+  poses: compact              # range of motion: compact (16 poses) | all (58) | [pose, ...];
+                              # 10 frames a pose is a real face's pace (docs/expressions.md)
   # keyframes:                # optional {frame, field, weight}; see docs/expressions.md
   #   - {frame: 0, field: jaw_drop, weight: 0}
   #   - {frame: 30, field: jaw_drop, weight: 1}

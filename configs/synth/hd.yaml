@@ -8,8 +8,9 @@ face:
   vertices: 200000
 
 performance:
-  frames: 60
+  frames: 160
   builtin: range_of_motion
+  poses: compact
   heldout_frames: 90
 
 rig:

@@ -572,6 +572,48 @@ TEST(TimelineTest, RangeOfMotionShowsEveryFieldAloneThenCombinations) {
   EXPECT_THROW(RangeOfMotionTimeline(10), InvalidInput);
 }
 
+TEST(TimelineTest, TheCompactRangeOfMotionMovesNearlyEveryFieldAtAFacesPace) {
+  const std::vector<std::string>& compact = CompactRangeOfMotionPoses();
+  ASSERT_EQ(compact.size(), 16u);
+  const Timeline rom = RangeOfMotionTimeline(10 * static_cast<int>(compact.size()), compact);
+  EXPECT_NO_THROW(CheckTimeline(rom));
+  // Every two-sided field moves (the one-sided ones: the smirk, the wink and jaw_sideways have
+  // one side each), and the mouth and jaw motions no combination holds are there alone.
+  std::vector<double> peak(ExpressionNames().size(), 0.0);
+  for (const auto& row : rom.weights) {
+    for (size_t f = 0; f < row.size(); ++f) peak[f] = std::max(peak[f], row[f]);
+  }
+  int moving = 0;
+  for (double p : peak) moving += p > 0.3;
+  EXPECT_GE(moving, static_cast<int>(ExpressionNames().size()) - 8);
+  for (const char* field : {"lip_funneler", "lip_suck", "jaw_thrust", "jaw_sideways_right",
+                            "jaw_drop", "mouth_stretch", "eye_closure_left", "cheek_puff_left"}) {
+    EXPECT_GT(peak[ExpressionIndex(field)], 0.7) << field;
+  }
+  // At 10 frames a pose no weight changes by more than sin(pi / 11) ~ 0.28 from frame to frame
+  // (a full jaw drop then moves the chin by about 7 mm a frame, 210 mm/s at 30 fps).
+  double step = 0.0;
+  for (int i = 1; i < rom.num_frames(); ++i) {
+    for (size_t f = 0; f < peak.size(); ++f) {
+      step = std::max(step, std::abs(rom.weights[i][f] - rom.weights[i - 1][f]));
+    }
+  }
+  EXPECT_LE(step, std::sin(M_PI / 11) + 1e-9);
+  // Poses by name, in the order given; an unknown name is refused naming it.
+  const Timeline two = RangeOfMotionTimeline(20, {"shout", "lip_suck"});
+  EXPECT_GT(two.weights[4][ExpressionIndex("mouth_stretch")], 0.5);
+  EXPECT_GT(two.weights[14][ExpressionIndex("lip_suck")], 0.9);
+  try {
+    RangeOfMotionTimeline(20, {"shout", "yawn"});
+    ADD_FAILURE() << "an unknown pose was accepted";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("'yawn'"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(ParseTimeline("frames: 160\nbuiltin: range_of_motion\nposes: compact\n").weights,
+            rom.weights);
+  EXPECT_THROW(ParseTimeline("frames: 20\nbuiltin: speech\nposes: compact\n"), InvalidInput);
+}
+
 TEST(TimelineTest, SpeechIsDeterministicSyllableRateAndUnlikeTheRangeOfMotion) {
   const int frames = 900;  // 30 s
   const Timeline speech = SpeechLikeTimeline(frames, 7);

@@ -265,12 +265,12 @@ TEST(SynthSessionRefusalTest, ExistingFoldersAndBadOptionsLeaveNothingBehind) {
   EXPECT_TRUE(fs::exists(session + "/keep.txt"));
 
   SynthOptions rom = SmallOptions();
-  rom.timeline_yaml.clear();  // the built-in range of motion needs at least 58 frames
+  rom.timeline_yaml.clear();  // the compact range of motion needs at least 16 frames
   try {
     RunSynthSession(rom, dir.File("rom"));
     FAIL();
   } catch (const InvalidInput& e) {
-    EXPECT_NE(std::string(e.what()).find("58"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("16 poses"), std::string::npos) << e.what();
   }
   SynthOptions late_flash = SmallOptions();
   late_flash.flash_frame = 1;  // camera offsets up to 1: one camera would start at the flash
@@ -347,7 +347,7 @@ TEST(SynthConfigTest, ShippedConfigsLoadAndCheck) {
   const SynthOptions demo = LoadSynthConfig(FACECAP_SOURCE_DIR "/configs/synth/default.yaml");
   EXPECT_EQ(demo.rig.camera_count, 4);
   EXPECT_EQ(demo.rig.width, 640);
-  EXPECT_EQ(demo.frames, 60);
+  EXPECT_EQ(demo.frames, 160);
   const SynthOptions hd = LoadSynthConfig(FACECAP_SOURCE_DIR "/configs/synth/hd.yaml");
   EXPECT_EQ(hd.rig.camera_count, 8);
   EXPECT_EQ(hd.rig.width, 1280);
@@ -438,7 +438,7 @@ TEST(SynthConfigTest, ValuesOverrideDefaultsAndErrorsNameKeyAndLine) {
   EXPECT_NE(error("rig:\n  cameras: 2.5\n").find("whole number"), std::string::npos);
   EXPECT_NE(error("rig:\n  cameras: 40\n").find("camera_count"), std::string::npos);
   EXPECT_NE(error("video:\n  codec: h264\n").find("c.yaml:2:"), std::string::npos);
-  EXPECT_NE(error("performance:\n  frames: 20\n").find("58"), std::string::npos);
+  EXPECT_NE(error("performance:\n  frames: 10\n").find("16 poses"), std::string::npos);
   EXPECT_NE(error("sync: [1, 2]\n").find("expected a map"), std::string::npos);
   EXPECT_THROW(LoadSynthConfig(dir.File("missing.yaml")), IoError);
 }
