@@ -272,10 +272,11 @@ const std::vector<TimelinePose>& RangeOfMotionPoses();
 // has weights sin(pi (k + 1) / (L + 1)), k < L; poses share the frames as evenly as possible).
 // Needs frames >= the number of poses (58 for all): throws InvalidInput naming the minimum
 // otherwise, and for a pose name that is not in RangeOfMotionPoses(). 30 frames per second.
-// Pace: a real face needs about a third of a second for a large motion (the jaw opens 25 mm at
-// the chin at 150-250 mm/s at most), so L >= 10 at 30 fps; with fewer frames per pose the
-// performance moves faster than a face can (SynthSummary reports its peak vertex speed), which
-// frame-to-frame tracking is not built to follow.
+// Pace: the jaw-opening muscles' theoretical unloaded maximum velocity is 457 +- 183 mm/s
+// (J Oral Rehabil 1991;18:169, Hill's equation fitted to 17 adults), and a full jaw drop moves
+// the chin 25 mm: a third of a second for a large motion, L >= 10 at 30 fps. With fewer frames
+// per pose the performance moves faster than a face can (SynthSummary reports its peak vertex
+// speed), which frame-to-frame tracking is not built to follow.
 Timeline RangeOfMotionTimeline(int frames, const std::vector<std::string>& poses = {});
 
 // The compact range of motion, the synthetic sessions' default: the 12 combinations of

@@ -123,12 +123,12 @@ struct SynthSummary {
   int calibration_frames = 0;  // frames per calibration video
   std::string performance;
   // The largest frame-to-frame displacement of any vertex in the performance, times the frame
-  // rate (mm/s), and the performance frame it ends at. A face moves at up to 150-250 mm/s
-  // (the chin in a fast jaw opening); above kPlausibleSpeedMmPerS the take is faster than a face
-  // and synth warns.
+  // rate (mm/s), and the performance frame it ends at. Above kPlausibleSpeedMmPerS, about the
+  // theoretical unloaded maximum velocity of jaw opening (457 +- 183 mm/s, J Oral Rehabil
+  // 1991;18:169), the take is faster than a face and synth warns.
   double peak_speed_mm_per_s = 0.0;
   int peak_speed_frame = 0;
-  static constexpr double kPlausibleSpeedMmPerS = 300.0;
+  static constexpr double kPlausibleSpeedMmPerS = 450.0;
   std::vector<int> face_offsets;         // s_c of the face take
   std::vector<int> calibration_offsets;  // s_c of the calibration take
   // Wall seconds of each part and in total; CPU seconds of the process over the run.
