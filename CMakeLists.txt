@@ -42,6 +42,7 @@ add_subdirectory(capture)
 add_subdirectory(reconstruct)
 add_subdirectory(landmarks)
 add_subdirectory(select)
+add_subdirectory(animate)
 add_subdirectory(app)
 
 if(FACECAP_BUILD_TESTS)

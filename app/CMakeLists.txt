@@ -17,3 +17,5 @@ set_target_properties(facecap PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY
 target_compile_definitions(facecap PRIVATE FACECAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(facecap PRIVATE facecap_reconstruct)
 target_link_libraries(facecap PRIVATE facecap_landmarks)
+target_sources(facecap PRIVATE command_export.cc)
+target_link_libraries(facecap PRIVATE facecap_export)

@@ -8,6 +8,7 @@ int RunCurvatureCommand(int argc, char** argv);
 int RunDemoCommand(int argc, char** argv);
 int RunLandmarksCommand(int argc, char** argv);
 int RunEvaluateCommand(int argc, char** argv);
+int RunExportCommand(int argc, char** argv);
 int RunReconstructCommand(int argc, char** argv);
 int RunRegisterCommand(int argc, char** argv);
 int RunSelectCommand(int argc, char** argv);

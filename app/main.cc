@@ -29,6 +29,8 @@ const Command kCommands[] = {
      "from a captured session to one tracked mesh sequence (stereo, COLMAP, tracking)"},
     {"landmarks", facecap::RunLandmarksCommand,
      "inner eye corners and scale: 2D per view, triangulated onto the mesh, or from a bare mesh"},
+    {"export", facecap::RunExportCommand,
+     "export a session's sequence and feature points: C3D, PC2, glTF binary, OBJ/PLY per frame"},
     {"register", facecap::RunRegisterCommand,
      "register independently meshed frames into one topology (non-rigid ICP) -> PLY + PC2"},
     {"select", facecap::RunSelectCommand,

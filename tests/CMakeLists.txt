@@ -92,3 +92,12 @@ facecap_add_test(landmarks_stage_test landmarks/landmarks_stage_test.cc
 facecap_add_test(landmarks_cli_test app/landmarks_cli_test.cc LIBS facecap_capture)
 facecap_add_test(multiview_landmarks_test landmarks/multiview_landmarks_test.cc
   LIBS facecap_landmarks facecap_capture)
+# Exporters (animate/: facecap_export). The glTF test reads the .glb back with Debian's tinygltf.
+find_package(TinyGLTF REQUIRED)
+facecap_add_test(c3d_test animate/c3d_test.cc LIBS facecap_export)
+facecap_add_test(gltf_export_test animate/gltf_export_test.cc LIBS facecap_export TinyGLTF::TinyGLTF)
+facecap_add_test(export_stage_test animate/export_stage_test.cc LIBS facecap_export)
+facecap_add_test(export_cli_test app/export_cli_test.cc)
+# Blender 3.4 in background mode as the client (a few seconds; skipped without blender).
+facecap_add_test(export_blender_test animate/export_blender_test.cc LABELS client
+  LIBS facecap_export nlohmann_json::nlohmann_json)

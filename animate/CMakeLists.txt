@@ -1,0 +1,16 @@
+# animate/: dense motion from the feature points (marker-influence weights after performance
+# capture, reconstruction, evaluation against held-out performances), retargeting through the
+# anthropometric landmarks, and the exporters (C3D, PC2, glTF).
+
+# Exporters (C3D, PC2, glTF binary) and `facecap export`. tinygltf is Debian's shared library
+# (libtinygltf-dev: tiny_gltf.h + libtinygltf.so, built with stb): no TINYGLTF_IMPLEMENTATION here.
+find_package(TinyGLTF REQUIRED)
+add_library(facecap_export
+  c3d.cc
+  export_stage.cc
+  feature_points_file.cc
+  gltf_export.cc
+)
+target_link_libraries(facecap_export
+  PUBLIC facecap_core
+  PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json facecap_warnings)

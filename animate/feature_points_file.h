@@ -1,0 +1,45 @@
+// select/feature_points.json as `facecap select` writes it (select/select_stage.cc), read back
+// by the stages after selection (export, animate):
+//   {"requested": N, "strategy": "paper", "quota": "area", "mm_per_unit": 1.0,
+//    "points": [{"vertex": 133, "role": "landmark", "segment": 4, "name": "endocanthion_left",
+//                "position": [x, y, z]}, ...], "segments": [...]}
+#pragma once
+
+#include <Eigen/Core>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/sequence.h"
+
+namespace facecap {
+
+struct FeaturePointEntry {
+  int vertex = -1;
+  std::string role;  // landmark | deepest | edge | farthest (as written; not checked)
+  int segment = -1;  // -1 when absent
+  std::string name;  // the landmark's name, empty for other roles
+  // The vertex's position where the selection found it (its sequence's first frame, in the
+  // sequence's units), when the file has one.
+  std::optional<Eigen::Vector3d> position;
+};
+
+struct FeaturePointsFile {
+  double mm_per_unit = 1.0;  // 1 when the file has none
+  std::string strategy;
+  std::vector<FeaturePointEntry> points;
+};
+
+// Throws IoError (missing, unreadable) or InvalidInput (bad JSON, no "points", an entry without
+// an integer "vertex" >= 0, a vertex listed twice), naming the file and the entry.
+FeaturePointsFile ReadFeaturePoints(const std::string& path);
+
+// Checks that the points belong to `sequence`: every vertex exists, and where the file records a
+// position, the vertex comes within `max_offset` (sequence units) of it in some frame (the
+// selection may have run on a frame range, or the sequence may be a reconstruction of the same
+// topology). Throws TopologyError naming the file, the entry, the sequence and the figures.
+void CheckFeaturePointsFit(const FeaturePointsFile& points, const MeshSequence& sequence,
+                           double max_offset, const std::string& path,
+                           const std::string& sequence_name);
+
+}  // namespace facecap
