@@ -44,6 +44,10 @@ int RunLandmarksCommand(int argc, char** argv) {
   app.add_option("--max-deviation-mm", options.multiview.max_frame_deviation_mm,
                  "Reject a frame's estimate this far from the median over the frames")
       ->capture_default_str();
+  app.add_option("--max-view-bias-px", options.multiview.max_view_bias_px,
+                 "Leave out a camera whose detections stay this far (median over the frames, and "
+                 "1.5 x the others') from the fused point; 0 = off")
+      ->capture_default_str();
   app.add_option("--surface-fit", options.multiview.fit_on_surface,
                  "After snapping, fit the surface point to the detections (true/false)")
       ->capture_default_str();

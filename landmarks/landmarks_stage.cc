@@ -95,14 +95,19 @@ std::string LandmarksStageResult::ToText() const {
     out << "  " << std::left << std::setw(20) << l.name << std::right << " vertex " << l.vertex
         << "  frames " << l.frames_used << " used, " << l.frames_rejected << " rejected, "
         << l.frames_failed << " failed; spread " << FormatFixed(l.spread_mm, 2) << " mm, "
-        << FormatFixed(l.mean_views, 1) << " views, residual " << FormatFixed(l.mean_residual_px, 2) << " px\n";
+        << FormatFixed(l.mean_views, 1) << " views, residual " << FormatFixed(l.mean_residual_px, 2)
+        << " px";
+    for (const std::string& c : l.excluded_cameras) out << "; " << c << " left out (biased)";
+    out << "\n";
   }
   if (mesh_only_left_mm >= 0) {
-    out << "  mesh-only cross-check: its inner eye corners lie " << FormatFixed(mesh_only_left_mm, 2)
-        << " / " << FormatFixed(mesh_only_right_mm, 2) << " mm (left / right) from these\n";
+    out << "  mesh-only cross-check: its inner eye corners lie "
+        << FormatFixed(mesh_only_left_mm, 2) << " / " << FormatFixed(mesh_only_right_mm, 2)
+        << " mm (left / right) from these\n";
   }
   out << "  intercanthal width " << FormatFixed(intercanthal_mm, 2) << " mm (" << population << ": "
-      << FormatFixed(population_mean_mm, 1) << " +- " << FormatFixed(population_sd_mm, 1) << " mm)\n";
+      << FormatFixed(population_mean_mm, 1) << " +- " << FormatFixed(population_sd_mm, 1)
+      << " mm)\n";
   for (const std::string& w : warnings) out << "  warning: " << w << "\n";
   out << "  " << FormatFixed(seconds, 1) << " s\n";
   return out.str();
@@ -337,7 +342,9 @@ LandmarksStageResult RunLandmarksStage(const std::string& session_dir,
          {"frames_failed", l.frames_failed},
          {"spread_mm", l.spread_mm},
          {"mean_views", l.mean_views},
-         {"mean_residual_px", l.mean_residual_px}});
+         {"mean_residual_px", l.mean_residual_px},
+         {"view_bias_px", l.view_bias_px},
+         {"excluded_cameras", l.excluded_cameras}});
   }
   report["landmarks"] = list;
   report["warnings"] = r.warnings;
@@ -370,8 +377,9 @@ std::string MeshLandmarksSummary::ToText() const {
         << FormatFixed(population_mean_mm, 1) << " mm)\n";
   }
   out << "checks: nose prominence " << FormatFixed(f.prominence, 3) << ", asymmetry "
-      << FormatFixed(f.asymmetry, 3) << ", nose depth / width " << FormatFixed(f.nose_depth_ratio, 2)
-      << ", mirror RMS / size " << FormatFixed(f.mirror_rms, 4) << "\n";
+      << FormatFixed(f.asymmetry, 3) << ", nose depth / width "
+      << FormatFixed(f.nose_depth_ratio, 2) << ", mirror RMS / size "
+      << FormatFixed(f.mirror_rms, 4) << "\n";
   return out.str();
 }
 

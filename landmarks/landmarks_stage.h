@@ -33,7 +33,10 @@
 // corner against MediaPipe's vertex, a bias that more frames do not remove. It is larger on the
 // HD session (configs/synth/hd.yaml: 8 cameras at 1280x1024 in two rows, 200 k vertices; 6
 // frames, 75 s): 1.24 / 1.38 mm, +1.1 / +1.2 mm in y, above issue 6's goal of 1.0 mm (with
-// --max-residual-px 6: 1.24 / 1.25 mm); the mesh-only corners there: 0.54 / 0.93 mm.
+// --max-residual-px 6: 1.24 / 1.25 mm); the mesh-only corners there: 0.54 / 0.93 mm. On real
+// reconstructions (facecap capture + reconstruct, true rig given) see docs/landmarks.md: dlib's
+// inner corners sit 1.5-4.5 px above the true ones in every view, a bias no view selection
+// removes.
 //
 // Mesh (`facecap landmarks --mesh M.ply --out L.json`): mesh_landmarks.h on one mesh; the scale
 // is 1 with --units mm (the width then measured and checked), else mm_per_unit from the width and
@@ -50,19 +53,27 @@
 
 namespace facecap {
 
+// The stage's options, all with defaults (a session config's `landmarks:` section, when `facecap
+// run` sets them per session, maps onto these fields by name).
 struct LandmarksStageOptions {
+  // The 2D detector: dlib's model file (default: Debian's), upsample 0, min_score 0
+  // (face_detector.h).
   FaceDetectorOptions detector;
+  // Triangulation, snapping and fusion over the frames: views above 3 px dropped, 5 mm from the
+  // mesh at most, 1.5 mm from the frames' median, biased views (3 px) left out
+  // (multiview_landmarks.h).
   MultiViewLandmarkOptions multiview;
   // Sequence frames used: this many, spread evenly over the sequence (first and last included;
   // all of them when the sequence is shorter).
   int frames = 6;
-  // configs/anthropometry.yaml (empty = FindConfigFile) and the population whose intercanthal
-  // width is compared with the measured one (empty = the table's default).
+  // configs/anthropometry.yaml; empty = FindConfigFile("anthropometry.yaml").
   std::string anthropometry_path;
+  // The population whose intercanthal width is compared with the measured one; empty = the
+  // table's default (international).
   std::string population;
-  // Cross-check the corners with the mesh-only method on frame 0 (0.6 s per 20 k vertices);
-  // a warning when they disagree by more than mesh_only_warning_mm.
+  // Cross-check the corners with the mesh-only method on frame 0 (0.6 s per 20 k vertices).
   bool mesh_only_check = true;
+  // A warning when the cross-check's corners lie farther than this from the image-based ones, mm.
   double mesh_only_warning_mm = 3.0;
   // Throws InvalidInput naming the field and the bad value.
   void Check() const;

@@ -27,6 +27,10 @@ void MeshLandmarkOptions::Check() const {
   positive(min_prominence, "min_prominence");
   positive(curvature_patch_mm, "curvature_patch_mm");
   positive(corner_smoothing, "corner_smoothing");
+  if (!(corner_boundary_margin >= 0) || !std::isfinite(corner_boundary_margin)) {
+    throw InvalidInput("mesh landmarks: corner_boundary_margin must be non-negative, got " +
+                       FormatNumber(corner_boundary_margin));
+  }
   positive(intercanthal_mean_mm, "intercanthal_mean_mm");
   positive(min_intercanthal_mm, "min_intercanthal_mm");
   positive(max_asymmetry, "max_asymmetry");
@@ -251,12 +255,48 @@ MeshLandmarks FindMeshLandmarks(const Mesh& mesh, const MeshLandmarkOptions& opt
                        FormatNumber(options.min_shell) + " is needed; a closed surface gives 0)");
   }
   const VertexAdjacency adjacency = BuildAdjacency(mesh);
-  std::vector<int> boundary;
-  for (int v = 0; v < n; ++v) {
-    if (adjacency.is_boundary[v]) boundary.push_back(v);
+  // The boundary's loops (connected boundary vertices): the outline is the longest, the others
+  // are holes (a stereo reconstruction leaves the nostrils, the mouth slit and the alar creases
+  // open). Only the outline limits the nose search: the nose tip of a reconstruction lies 10 mm
+  // from the nostrils' holes, well within the prominence radius (34 mm).
+  std::vector<int> outline, holes;
+  {
+    std::vector<int> loop_of(n, -1);
+    std::vector<std::vector<int>> loops;
+    for (int v = 0; v < n; ++v) {
+      if (!adjacency.is_boundary[v] || loop_of[v] >= 0) continue;
+      std::vector<int> loop = {v};
+      loop_of[v] = static_cast<int>(loops.size());
+      for (size_t k = 0; k < loop.size(); ++k) {
+        for (const int* w = adjacency.begin(loop[k]); w != adjacency.end(loop[k]); ++w) {
+          if (adjacency.is_boundary[*w] && loop_of[*w] < 0) {
+            loop_of[*w] = loop_of[v];
+            loop.push_back(*w);
+          }
+        }
+      }
+      loops.push_back(std::move(loop));
+    }
+    size_t longest = 0;
+    for (size_t k = 1; k < loops.size(); ++k) {
+      if (loops[k].size() > loops[longest].size()) longest = k;
+    }
+    for (size_t k = 0; k < loops.size(); ++k) {
+      std::vector<int>& to = k == longest ? outline : holes;
+      to.insert(to.end(), loops[k].begin(), loops[k].end());
+    }
   }
   std::vector<double> from_boundary(n, std::numeric_limits<double>::infinity());
-  if (!boundary.empty()) from_boundary = GeodesicDistances(adjacency, s.positions, boundary);
+  if (!outline.empty()) from_boundary = GeodesicDistances(adjacency, s.positions, outline);
+  // Distance from any boundary (outline or hole): the curvature at a boundary is that of a
+  // one-sided patch, and a hole's rim can look like a pit; corners are not taken there.
+  std::vector<double> from_any_boundary = from_boundary;
+  if (!holes.empty()) {
+    const std::vector<double> from_holes = GeodesicDistances(adjacency, s.positions, holes);
+    for (int v = 0; v < n; ++v)
+      from_any_boundary[v] = std::min(from_any_boundary[v], from_holes[v]);
+  }
+  const double corner_margin = options.corner_boundary_margin * size;
 
   // 2. Pronasale: the most prominent vertex away from the boundary, first on a subsample.
   const double radius = options.prominence_radius * size;
@@ -347,6 +387,7 @@ MeshLandmarks FindMeshLandmarks(const Mesh& mesh, const MeshLandmarkOptions& opt
     int best = v;
     double best_H = AverageH(v, 0.5 * smoothing_radius);
     for (const auto& [u, d2] : s.Ball(s.P(v), smoothing_radius)) {
+      if (from_any_boundary[u] < corner_margin) continue;
       const double h = AverageH(static_cast<int>(u), 0.5 * smoothing_radius);
       if (h < best_H) {
         best_H = h;
@@ -377,7 +418,9 @@ MeshLandmarks FindMeshLandmarks(const Mesh& mesh, const MeshLandmarkOptions& opt
       const Eigen::Vector3d d = s.P(v) - tip;
       const double x = d.dot(left) / size, y = d.dot(c.up) / size, z = d.dot(forward) / size;
       if (x < 0.04 || x > 0.22 || y < 0.08 || y > 0.4 || z > -0.03) continue;
+      if (from_any_boundary[v] < corner_margin) continue;
       const int w = s.Nearest(Reflect(s.P(v), plane.origin, plane.normal));
+      if (from_any_boundary[w] < corner_margin) continue;
       const double score = SmoothedH(v) + SmoothedH(w);
       if (score < c.pair.score) c.pair = {v, w, score};
     }

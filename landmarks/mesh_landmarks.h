@@ -10,7 +10,10 @@
 //   2. Pronasale: the vertex of largest prominence, its height above the area-weighted centroid
 //      of the surface within prominence_radius * s, along that neighbourhood's mean normal (the
 //      nose sticks out of the face in every pose); only vertices at least that far from the
-//      boundary are considered. Then the face's forward direction is the mean normal around it.
+//      outline (the longest boundary loop) are considered: holes inside the face (a stereo
+//      mesh's nostrils, 10 mm from the tip, mouth slit, alar creases) do not exclude the nose,
+//      they only keep corner candidates corner_boundary_margin away. Then the face's forward
+//      direction is the mean normal around it.
 //   3. The mid-sagittal plane: the plane through the nose tip that maps the face best onto its
 //      mirror image (a search over the angle about the forward direction, then mirror-ICP on
 //      plane normal and offset). It gives the lateral axis up to its sign.
@@ -36,7 +39,10 @@
 // mm with 0.05 mm of normal noise added; pronasale 0.0 / 0.4 mm; intercanthal width 38.7 mm
 // against the true 37.3 mm; on frame 0 of the default synthetic session (50 k vertices,
 // `facecap landmarks --mesh ground_truth/sequence.ply --units mm`) 0.87 / 0.68 mm, pronasale
-// 0.25 mm. 0.6-1 s for 20 k vertices, 1.8 s for 50 k. A sphere, a paraboloid cap
+// 0.25 mm; on the holed, decimated stereo mesh of a reconstruction (reconstruct/reference.ply,
+// 20 k vertices, default session, `--units mm`) 0.93 / 1.67 mm, pronasale 2.30 mm (seed 1),
+// 2.96 / 0.94 mm, pronasale 1.78 mm (seed 2). 0.6-1 s for 20 k vertices, 1.8 s for 50 k.
+// A sphere, a paraboloid cap
 // and a bump on a plane are refused with the check that failed. Limitation: the corners must be
 // concave pits as on the canonical face. On core/'s procedural face-like surface (Gaussian eye
 // sockets whose "inner corners" are no curvature feature) the sockets' floors are found, 17-19 mm
@@ -72,6 +78,10 @@ struct MeshLandmarkOptions {
   // The corner search compares mean curvature smoothed over a ball of this radius, relative to
   // s (0.015 s = 2.8 mm on the canonical face): robust to noise, still sharper than the corner.
   double corner_smoothing = 0.015;
+  // Corner candidates (and their mirror images) lie at least this far from every boundary,
+  // the outline and holes alike, relative to s (0.03 s = 5 mm on a reconstruction): a hole's
+  // rim gives one-sided curvature patches that can look like pits.
+  double corner_boundary_margin = 0.03;
   // Then refine each corner to the minimum of H smoothed over half that radius, within it.
   bool refine_corners = true;
   // Intercanthal width, mm, giving the provisional scale when the unit is unknown.

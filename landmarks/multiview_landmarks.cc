@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 
 #include "core/error.h"
 #include "core/log.h"
@@ -19,6 +20,14 @@ void MultiViewLandmarkOptions::Check() const {
   if (!(max_frame_deviation_mm > 0) || !std::isfinite(max_frame_deviation_mm)) {
     throw InvalidInput("multi-view landmarks: max_frame_deviation_mm must be positive, got " +
                        FormatNumber(max_frame_deviation_mm));
+  }
+  if (!(view_bias_ratio >= 1) || !std::isfinite(view_bias_ratio)) {
+    throw InvalidInput("multi-view landmarks: view_bias_ratio must be at least 1, got " +
+                       FormatNumber(view_bias_ratio));
+  }
+  if (!(max_view_bias_px >= 0) || !std::isfinite(max_view_bias_px)) {
+    throw InvalidInput("multi-view landmarks: max_view_bias_px must be 0 (off) or positive, got " +
+                       FormatNumber(max_view_bias_px));
   }
 }
 
@@ -168,20 +177,30 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
   }
   const Triangles triangles = MeshTriangles(sequence.topology());
   const PositionsD frame0 = sequence.Frame(0).cast<double>();
-
-  // Per landmark, per frame: the estimate carried to frame 0.
-  std::vector<std::vector<FrameEstimate>> estimates(names.size());
-  std::vector<int> failed(names.size(), 0);
+  std::vector<PositionsD> positions;
+  std::vector<std::unique_ptr<SurfaceLocator>> locators;
   for (const FrameDetections& f : detections) {
-    const PositionsD positions = sequence.Frame(f.sequence_frame).cast<double>();
-    const SurfaceLocator locator(triangles, positions);
-    for (size_t l = 0; l < names.size(); ++l) {
+    positions.push_back(sequence.Frame(f.sequence_frame).cast<double>());
+    locators.push_back(std::make_unique<SurfaceLocator>(triangles, positions.back()));
+  }
+  const SurfaceLocator locator0(triangles, frame0);
+  const int cameras = static_cast<int>(rig.cameras.size());
+
+  // Landmark l's estimate of every frame (carried to frame 0), from the views not excluded.
+  auto estimate_frames = [&](size_t l, const std::vector<bool>& excluded, int* failed) {
+    std::vector<FrameEstimate> estimates;
+    *failed = 0;
+    for (size_t i = 0; i < detections.size(); ++i) {
+      const FrameDetections& f = detections[i];
+      const SurfaceLocator& locator = *locators[i];
       std::vector<PointObservation> observations;
       for (size_t c = 0; c < f.views.size(); ++c) {
-        if (f.views[c]) observations.push_back({int(c), f.views[c]->points[indices[l]]});
+        if (f.views[c] && !excluded[c]) {
+          observations.push_back({int(c), f.views[c]->points[indices[l]]});
+        }
       }
       if (static_cast<int>(observations.size()) < options.triangulation.min_views) {
-        ++failed[l];
+        ++*failed;
         continue;
       }
       const std::string where =
@@ -198,13 +217,13 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
                    FormatNumber(options.triangulation.max_residual_px) + " px in " +
                    std::to_string(options.triangulation.min_views) + " of " +
                    std::to_string(observations.size()) + " views");
-        ++failed[l];
+        ++*failed;
         continue;
       }
       SurfaceLocator::Hit hit = locator.Closest(t.point_in_world);
       if (hit.distance > options.max_surface_distance_mm) {
         LogVerbose(where + ": triangulated " + FormatNumber(hit.distance) + " mm off the mesh");
-        ++failed[l];
+        ++*failed;
         continue;
       }
       int views = t.views_used;
@@ -217,19 +236,8 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
           LogVerbose(where + ": no surface point within " +
                      FormatNumber(options.triangulation.max_residual_px) + " px in " +
                      std::to_string(options.triangulation.min_views) + " views");
-          ++failed[l];
+          ++*failed;
           continue;
-        }
-        if (GetLogLevel() == LogLevel::kVerbose) {
-          std::string line = where + ": on the surface, residuals";
-          for (const PointObservation& o : observations) {
-            line += " " + rig.cameras[o.camera].name + " " +
-                    FormatNumber(
-                        std::round(
-                            10 * (rig.cameras[o.camera].Project(fit.hit.point) - o.pixel).norm()) /
-                        10);
-          }
-          LogVerbose(line + " px, " + std::to_string(fit.views) + " used");
         }
         hit = fit.hit;
         views = fit.views;
@@ -239,22 +247,23 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
       for (int k = 0; k < 3; ++k) {
         in_frame0 += hit.barycentric[k] * frame0.row(triangles(hit.triangle, k)).transpose();
       }
-      estimates[l].push_back({in_frame0, views, residual_px});
+      estimates.push_back({in_frame0, views, residual_px});
     }
-  }
+    return estimates;
+  };
 
-  const SurfaceLocator locator0(triangles, frame0);
-  std::vector<LandmarkEstimate> out;
-  for (size_t l = 0; l < names.size(); ++l) {
-    const std::vector<FrameEstimate>& e = estimates[l];
+  // Fuses the frames' estimates (median, rejection, mean, snap); false when none is left.
+  auto fuse = [&](size_t l, const std::vector<FrameEstimate>& e, int failed, LandmarkEstimate* r,
+                  SurfaceLocator::Hit* hit_out, std::vector<std::string>* why) {
+    *r = LandmarkEstimate();
+    r->name = names[l];
+    r->frames_failed = failed;
     if (e.empty()) {
-      if (failures) {
-        failures->push_back(names[l] + ": no frame gave a triangulation (" +
-                            std::to_string(failed[l]) +
-                            " frames with too few views or off the "
-                            "mesh)");
+      if (why) {
+        why->push_back(names[l] + ": no frame gave a triangulation (" + std::to_string(failed) +
+                       " frames with too few views or off the mesh)");
       }
-      continue;
+      return false;
     }
     Eigen::Vector3d median;
     for (int k = 0; k < 3; ++k) {
@@ -262,40 +271,38 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
       for (const FrameEstimate& x : e) values.push_back(x.point_in_frame0[k]);
       median[k] = Median(values);
     }
-    LandmarkEstimate r;
-    r.name = names[l];
-    r.frames_failed = failed[l];
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     for (const FrameEstimate& x : e) {
       if ((x.point_in_frame0 - median).norm() > options.max_frame_deviation_mm) {
-        ++r.frames_rejected;
+        ++r->frames_rejected;
         continue;
       }
       sum += x.point_in_frame0;
-      r.mean_views += x.views;
-      r.mean_residual_px += x.residual_px;
-      ++r.frames_used;
+      r->mean_views += x.views;
+      r->mean_residual_px += x.residual_px;
+      ++r->frames_used;
     }
-    if (r.frames_used == 0) {
-      if (failures) {
-        failures->push_back(names[l] + ": the " + std::to_string(e.size()) +
-                            " frames' estimates disagree by more than " +
-                            FormatNumber(options.max_frame_deviation_mm) + " mm");
+    if (r->frames_used == 0) {
+      if (why) {
+        why->push_back(names[l] + ": the " + std::to_string(e.size()) +
+                       " frames' estimates disagree by more than " +
+                       FormatNumber(options.max_frame_deviation_mm) + " mm");
       }
-      continue;
+      return false;
     }
-    const Eigen::Vector3d mean = sum / r.frames_used;
-    r.mean_views /= r.frames_used;
-    r.mean_residual_px /= r.frames_used;
+    const Eigen::Vector3d mean = sum / r->frames_used;
+    r->mean_views /= r->frames_used;
+    r->mean_residual_px /= r->frames_used;
     double spread = 0;
     for (const FrameEstimate& x : e) {
       if ((x.point_in_frame0 - median).norm() <= options.max_frame_deviation_mm) {
         spread += (x.point_in_frame0 - mean).squaredNorm();
       }
     }
-    r.spread_mm = std::sqrt(spread / r.frames_used);
+    r->spread_mm = std::sqrt(spread / r->frames_used);
     const SurfaceLocator::Hit hit = locator0.Closest(mean);
-    r.surface_point = hit.point;
+    *hit_out = hit;
+    r->surface_point = hit.point;
     // The nearest vertex of the surface point's triangle is its nearest vertex of the mesh in all
     // but degenerate cases; check the triangle's corners.
     double best = std::numeric_limits<double>::infinity();
@@ -304,10 +311,80 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
       const double d = (frame0.row(v).transpose() - hit.point).norm();
       if (d < best) {
         best = d;
-        r.vertex = v;
+        r->vertex = v;
       }
     }
-    r.vertex_position = frame0.row(r.vertex).transpose();
+    r->vertex_position = frame0.row(r->vertex).transpose();
+    return true;
+  };
+
+  // Per camera, the median over the frames of |detection - projection of the fused material
+  // point in that frame|, pixels (-1 where the camera has no detection of it).
+  auto view_bias = [&](size_t l, const SurfaceLocator::Hit& hit) {
+    std::vector<double> bias(cameras, -1.0);
+    for (int c = 0; c < cameras; ++c) {
+      std::vector<double> residuals;
+      for (size_t i = 0; i < detections.size(); ++i) {
+        if (!detections[i].views[c]) continue;
+        Eigen::Vector3d x = Eigen::Vector3d::Zero();
+        for (int k = 0; k < 3; ++k) {
+          x += hit.barycentric[k] * positions[i].row(triangles(hit.triangle, k)).transpose();
+        }
+        const Eigen::Vector2d px = rig.cameras[c].Project(x);
+        if (px.allFinite()) {
+          residuals.push_back((px - detections[i].views[c]->points[indices[l]]).norm());
+        }
+      }
+      if (!residuals.empty()) bias[c] = Median(residuals);
+    }
+    return bias;
+  };
+
+  std::vector<LandmarkEstimate> out;
+  for (size_t l = 0; l < names.size(); ++l) {
+    std::vector<bool> excluded(cameras, false);
+    int failed = 0;
+    LandmarkEstimate r;
+    SurfaceLocator::Hit hit;
+    const std::vector<FrameEstimate> first = estimate_frames(l, excluded, &failed);
+    const bool found = fuse(l, first, failed, &r, &hit, failures);
+    if (!found) continue;
+    r.view_bias_px = view_bias(l, hit);
+    // A view whose detections stay off the fused point frame after frame is biased (the far
+    // eye's inner corner behind the nasal bridge: 4-12 px where the others are within 2-3 px);
+    // per frame it is not always the worst view and it pulls the point along the surface.
+    // Exclude the most biased view when it exceeds max_view_bias_px and twice the next one, as
+    // long as min_views cameras remain, and fuse again.
+    if (options.max_view_bias_px > 0) {
+      int worst = -1, available = 0;
+      for (int c = 0; c < cameras; ++c) {
+        if (r.view_bias_px[c] < 0) continue;
+        ++available;
+        if (worst < 0 || r.view_bias_px[c] > r.view_bias_px[worst]) worst = c;
+      }
+      std::vector<double> others;
+      for (int c = 0; c < cameras; ++c) {
+        if (c != worst && r.view_bias_px[c] >= 0) others.push_back(r.view_bias_px[c]);
+      }
+      const double next = others.empty() ? 0.0 : Median(others);
+      if (worst >= 0 && available - 1 >= options.triangulation.min_views &&
+          r.view_bias_px[worst] > options.max_view_bias_px &&
+          r.view_bias_px[worst] > options.view_bias_ratio * next) {
+        excluded[worst] = true;
+        LandmarkEstimate again;
+        SurfaceLocator::Hit again_hit;
+        const std::vector<FrameEstimate> second = estimate_frames(l, excluded, &failed);
+        if (fuse(l, second, failed, &again, &again_hit, nullptr)) {
+          LogVerbose("landmarks: " + names[l] + ": " + rig.cameras[worst].name +
+                     "'s detections lie " + FormatFixed(r.view_bias_px[worst], 1) +
+                     " px (median) from the fused point, the others' median " +
+                     FormatFixed(next, 1) + " px: that view is left out");
+          again.view_bias_px = r.view_bias_px;
+          r = again;
+          r.excluded_cameras.push_back(rig.cameras[worst].name);
+        }
+      }
+    }
     out.push_back(r);
   }
   return out;

@@ -61,6 +61,17 @@ struct MultiViewLandmarkOptions {
   // Stability over frames: estimates farther than this from the median (mm, in frame 0) are
   // rejected as bad detections.
   double max_frame_deviation_mm = 1.5;
+  // Robust per-view rejection over the frames: after fusing, each camera's median distance
+  // (pixels) between its detections and the projections of the fused material point is its
+  // bias; the most biased camera is left out of that landmark and the frames fused again when
+  // its bias exceeds this and view_bias_ratio times the other cameras' median bias (and
+  // min_views cameras remain). dlib
+  // puts the far eye's inner corner 4-12 px off at 35 degrees (the nasal bridge hides it) where
+  // the other views stay within 2-4 px; per frame that view is not always the worst one, and it
+  // pulled the right corner 1.4 mm outwards on the default session. 0 = off.
+  double max_view_bias_px = 3.0;
+  // See max_view_bias_px: how much more biased than the others' median a view must be.
+  double view_bias_ratio = 1.5;
   // Throws InvalidInput naming the field and the bad value.
   void Check() const;
 };
@@ -83,6 +94,10 @@ struct LandmarkEstimate {
   double spread_mm = 0;         // RMS distance of the kept estimates from the result (frame 0)
   double mean_views = 0;        // views used per kept frame
   double mean_residual_px = 0;  // RMS reprojection residual, mean over the kept frames
+  // Per camera of the rig: the median distance of its detections from the projections of the
+  // (first) fused point, pixels; -1 where it saw no face. See max_view_bias_px.
+  std::vector<double> view_bias_px;
+  std::vector<std::string> excluded_cameras;  // views left out for their bias
 };
 
 // Triangulates, snaps and fuses each named landmark (names of kNamed68Points). Landmarks that no

@@ -11,6 +11,8 @@
 #include <cstdio>
 #include <random>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "capture/canonical_face.h"
 #include "core/error.h"
@@ -181,6 +183,52 @@ TEST(MeshLandmarksTest, ABumpOnAPlaneHasNoEyes) {
     }
   }
   ExpectNotAFace(MakeMesh(p, t), "nasal bridge");
+}
+
+// Issue 6: no false positives on the procedural surfaces of core/synthetic_surfaces.h, clean and
+// noisy, in random poses and scales, with the unit unknown and known: every one is refused with
+// InvalidInput (the check that failed in its message), none returns corners. One TEST (the
+// surfaces are cheap; about 2 s in all), a SCOPED_TRACE per case.
+TEST(MeshLandmarksTest, ProceduralSurfacesAreNotFaces) {
+  SurfaceOptions noisy;
+  noisy.normal_noise = 0.2;  // of the mean edge length
+  noisy.jitter = 0.2;
+  noisy.seed = 3;
+  const std::vector<std::pair<std::string, Mesh>> surfaces = {
+      {"sphere", MakeIcosphere(80.0, 5).mesh},
+      {"noisy sphere", MakeIcosphere(80.0, 5, noisy).mesh},
+      {"torus", MakeTorus(80.0, 30.0, 160, 60).mesh},
+      {"noisy torus", MakeTorus(80.0, 30.0, 160, 60, noisy).mesh},
+      // z = (x^2 - y^2) / 2a with a = 1e9 mm: a plane, 200 mm wide.
+      {"plane", MakeSaddle(1e9, 100.0, 100).mesh},
+      {"noisy plane", MakeSaddle(1e9, 100.0, 100, noisy).mesh},
+      {"saddle", MakeSaddle(150.0, 100.0, 100).mesh},
+      {"cylinder", MakeCylinder(60.0, 180.0, 120, 90).mesh},
+      {"paraboloid", MakeParaboloid(150.0, 80.0, 100, noisy).mesh},
+  };
+  for (const auto& [name, mesh] : surfaces) {
+    for (uint32_t seed : {21u, 22u}) {
+      const Posed posed = RandomPose(mesh, seed);
+      for (const bool known_unit : {false, true}) {
+        SCOPED_TRACE(name + ", pose " + std::to_string(seed) +
+                     (known_unit ? ", unit known" : ", unit unknown"));
+        MeshLandmarkOptions options;
+        if (known_unit) options.mm_per_unit = 1.0 / posed.scale;
+        try {
+          const MeshLandmarks found = FindMeshLandmarks(posed.mesh, options);
+          ADD_FAILURE() << "taken for a face: corners " << found.endocanthion_left << " "
+                        << found.endocanthion_right << ", nose " << found.pronasale;
+        } catch (const InvalidInput& e) {
+          const std::string message = e.what();
+          std::printf("%s, pose %u%s: %s\n", name.c_str(), seed, known_unit ? ", mm" : "",
+                      message.c_str());
+          EXPECT_TRUE(message.find("not a face") != std::string::npos ||
+                      message.find("implausible") != std::string::npos)
+              << message;
+        }
+      }
+    }
+  }
 }
 
 }  // namespace

@@ -21,11 +21,11 @@ struct Scene {
 };
 
 // The refined canonical face moving rigidly (the head turning by up to 6 degrees and shifting by
-// up to 8 mm) over 6 frames, filmed by the 3-camera arc.
-Scene MakeScene() {
+// up to 8 mm) over 6 frames, filmed by the arc of `cameras` cameras.
+Scene MakeScene(int cameras = 3) {
   Scene scene;
   ArcRigOptions rig_options;
-  rig_options.camera_count = 3;
+  rig_options.camera_count = cameras;
   scene.rig = MakeArcRig(rig_options);
   const RefinedFace face = RefineFace(LoadCanonicalFace(), 8000);
   scene.sequence = MeshSequence(face.mesh);
@@ -107,7 +107,58 @@ TEST(MultiViewLandmarksTest, FusesFramesRejectsAWrongViewAndAWrongFrame) {
     EXPECT_LT(r.mean_views, 3.0);  // frame 2's camera 0 dropped
     EXPECT_EQ(l.vertex, left);
     EXPECT_EQ(r.vertex, right);
+    // One bad frame of one view is no bias: no view is left out.
+    EXPECT_TRUE(l.excluded_cameras.empty());
+    EXPECT_TRUE(r.excluded_cameras.empty());
   }
+}
+
+TEST(MultiViewLandmarksTest, LeavesOutAViewBiasedInEveryFrame) {
+  // Of the 4 cameras of the default rig, camera 0 puts the right corner 7 px towards the temple
+  // in every frame (as dlib does with the far eye's inner corner at 35 degrees: 6-8 px on the
+  // default session); the others see it with 0.5 px of noise. (With 3 views least squares
+  // spreads a 5 px bias to 2.6 / 1.9 / 1.6 px, which this test cannot tell from noise.)
+  const Scene scene = MakeScene(4);
+  const int right = kCanonicalEndocanthionRight;
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0.0, 0.5);
+  std::vector<FrameDetections> detections;
+  for (int f = 0; f < 6; ++f) {
+    FrameDetections frame;
+    frame.sequence_frame = f;
+    for (int c = 0; c < 4; ++c) {
+      FaceDetection2d d;
+      for (auto& p : d.points) p.setZero();
+      d.points[39] = scene.rig.cameras[c].Project(VertexAt(scene.sequence, f, right)) +
+                     Eigen::Vector2d(noise(rng), noise(rng));
+      if (c == 0) d.points[39] += Eigen::Vector2d(-7.0, 0.0);
+      frame.views.push_back(d);
+    }
+    detections.push_back(frame);
+  }
+  double error_mm[2] = {0, 0};
+  for (const bool reject : {false, true}) {
+    SCOPED_TRACE(reject ? "biased view rejection on" : "off");
+    MultiViewLandmarkOptions options;
+    if (!reject) options.max_view_bias_px = 0;
+    const auto found = TriangulateLandmarks(scene.rig, scene.sequence, detections,
+                                            {"endocanthion_right"}, options);
+    ASSERT_EQ(found.size(), 1u);
+    error_mm[reject] = (found[0].surface_point - VertexAt(scene.sequence, 0, right)).norm();
+    ASSERT_EQ(found[0].view_bias_px.size(), 4u);
+    std::printf("rejection %s: %.3f mm, view bias %.1f %.1f %.1f %.1f px, %zu left out\n",
+                reject ? "on" : "off", error_mm[reject], found[0].view_bias_px[0],
+                found[0].view_bias_px[1], found[0].view_bias_px[2], found[0].view_bias_px[3],
+                found[0].excluded_cameras.size());
+    if (reject) {
+      ASSERT_EQ(found[0].excluded_cameras.size(), 1u);
+      EXPECT_EQ(found[0].excluded_cameras[0], scene.rig.cameras[0].name);
+      EXPECT_LT(error_mm[1], 0.5);
+    } else {
+      EXPECT_TRUE(found[0].excluded_cameras.empty());
+    }
+  }
+  EXPECT_LT(error_mm[1], error_mm[0]);
 }
 
 TEST(MultiViewLandmarksTest, TooFewViewsGiveNoLandmarkAndSayWhy) {
