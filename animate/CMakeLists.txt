@@ -14,3 +14,18 @@ add_library(facecap_export
 target_link_libraries(facecap_export
   PUBLIC facecap_core
   PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json facecap_warnings)
+
+# Influence weights, dense reconstruction, the training-free RBF, sensor placement and
+# `facecap evaluate animate` (issue 8 items 1-3). OpenCV (the plot) stays private: no animate
+# header includes it.
+find_package(OpenCV REQUIRED COMPONENTS core imgproc)
+add_library(facecap_animate
+  evaluate_animate.cc
+  influence.cc
+  rbf.cc
+  sensor_placement.cc
+)
+target_link_libraries(facecap_animate
+  PUBLIC facecap_core facecap_select
+  PRIVATE facecap_capture TBB::tbb nlohmann_json::nlohmann_json opencv_core opencv_imgproc
+          facecap_warnings)

@@ -1,9 +1,10 @@
 // `facecap evaluate STAGE SESSION`: measure a stage's output against a synthetic session's ground
 // truth. Subcommands, one per evaluated stage: `reconstruct` (reconstruct/evaluate_reconstruct.h);
-// `animate` is to come (issue 8).
+// `animate` (animate/evaluate_animate.h).
 #include <cstdio>
 #include <string>
 
+#include "animate/evaluate_animate.h"
 #include "app/cli_common.h"
 #include "app/commands.h"
 #include "reconstruct/evaluate_reconstruct.h"
@@ -41,6 +42,48 @@ int RunEvaluateCommand(int argc, char** argv) {
                    "Error at full colour in the picture (0 = the reference's p95)")
       ->capture_default_str();
 
+  CLI::App* animate = app.add_subcommand(
+      "animate",
+      "Dense motion from feature points, per selection strategy and N: trained influence "
+      "weights and training-free RBF, on the held-out speech-like take; writes "
+      "SESSION/evaluation/animate/ (evaluation.json, error_vs_n.png)");
+  animate->fallthrough();
+  std::string animate_session, animate_out;
+  AnimateEvaluationOptions animate_options;
+  animate->add_option("SESSION", animate_session, "Session folder (with ground_truth/heldout/)")
+      ->required();
+  animate->add_option("--out", animate_out, "Output folder (default SESSION/evaluation/animate)");
+  animate->add_option("--percents", animate_options.percents, "N as % of the vertices")
+      ->capture_default_str();
+  animate->add_option("--strategies", animate_options.strategies,
+                      "paper-area, paper-motion, fps, random, deim")
+      ->capture_default_str();
+  animate->add_option("--noise-mm", animate_options.noise_mm,
+                      "Gaussian noise on the training positions (sigma per axis)")
+      ->capture_default_str();
+  animate->add_option("--seed", animate_options.seed, "Seed of the noise and random strategy")
+      ->capture_default_str();
+  animate->add_option("--rom-test-every", animate_options.rom_test_every,
+                      "Hold out every r-th range-of-motion frame (0 = none)")
+      ->capture_default_str();
+  animate->add_option("--k", animate_options.animate.k, "Feature points per vertex")
+      ->capture_default_str();
+  animate->add_option("--regularization", animate_options.animate.regularization,
+                      "Relative ridge term of the weights")
+      ->capture_default_str();
+  animate->add_option("--rbf-support", animate_options.rbf.support,
+                      "RBF support radius, in mean point spacings")
+      ->capture_default_str();
+  animate->add_option("--mouth-radius-mm", animate_options.mouth_radius_mm,
+                      "Mouth region: within this of a mouth corner")
+      ->capture_default_str();
+  animate->add_option("--eye-radius-mm", animate_options.eye_radius_mm,
+                      "Eye region: within this of an eye corner")
+      ->capture_default_str();
+  bool clean_selection = false;
+  animate->add_flag("--clean-selection", clean_selection,
+                    "Select on the noise-free training frames (default: the noisy ones)");
+
   if (const int code = ParseCommand(app, argc, argv); code >= 0) return code;
   ApplyLogFlags(quiet, verbose);
   if (reconstruct->parsed()) {
@@ -49,6 +92,15 @@ int RunEvaluateCommand(int argc, char** argv) {
     std::string written = out_dir.empty() ? result.session + "/evaluation/reconstruct" : out_dir;
     while (written.size() > 1 && written.back() == '/') written.pop_back();
     std::printf("wrote %s/ (evaluation.json, geometry_error.png)\n", written.c_str());
+  }
+  if (animate->parsed()) {
+    animate_options.noisy_selection = !clean_selection;
+    const AnimateEvaluation result =
+        RunAnimateEvaluation(animate_session, animate_options, animate_out);
+    std::printf("%s", result.ToText().c_str());
+    std::printf("wrote %s/ (evaluation.json, error_vs_n.png)\n",
+                animate_out.empty() ? (result.session + "/evaluation/animate").c_str()
+                                    : animate_out.c_str());
   }
   return 0;
 }

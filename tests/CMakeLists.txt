@@ -101,3 +101,8 @@ facecap_add_test(export_cli_test app/export_cli_test.cc)
 # Blender 3.4 in background mode as the client (a few seconds; skipped without blender).
 facecap_add_test(export_blender_test animate/export_blender_test.cc LABELS client
   LIBS facecap_export nlohmann_json::nlohmann_json)
+facecap_add_test(influence_test animate/influence_test.cc LIBS facecap_animate)
+facecap_add_test(rbf_test animate/rbf_test.cc LIBS facecap_animate)
+facecap_add_test(evaluate_animate_test animate/evaluate_animate_test.cc
+  LIBS facecap_animate facecap_capture nlohmann_json::nlohmann_json)
+add_dependencies(evaluate_animate_test facecap)

@@ -98,7 +98,7 @@ TEST(EvaluateCliTest, BadInputIsOneLineAndANonZeroExit) {
   EXPECT_EQ(CountLines(out), 1) << out;
   EXPECT_NE(out.find("facecap evaluate: error:"), std::string::npos) << out;
   EXPECT_EQ(RunFacecap("evaluate", &out), 2) << out;            // a subcommand is required
-  EXPECT_EQ(RunFacecap("evaluate animate x", &out), 2) << out;  // not yet a subcommand
+  EXPECT_EQ(RunFacecap("evaluate animate x", &out), 1) << out;  // no such session
   EXPECT_EQ(RunFacecap("evaluate --help", &out), 0) << out;
   EXPECT_NE(out.find("reconstruct"), std::string::npos) << out;
 }

@@ -1,0 +1,120 @@
+// `facecap evaluate animate SESSION`: how well each feature-point selection strategy carries the
+// dense motion of a synthetic session, trained (animate/influence.h) and training-free
+// (animate/rbf.h), against the ground truth. DESIGN.md "Evaluating selections honestly" is why it
+// is built this way: a second performance, measurement noise on the training data, the error near
+// the mouth and eyes apart from the rest, and the training-free reconstruction beside the trained.
+//
+// Reads (ground truth only: the evaluation measures animate, not reconstruction)
+//   SESSION/ground_truth/sequence.ply + sequence.pc2   the range-of-motion performance (mm)
+//   SESSION/ground_truth/heldout/sequence.pc2          the speech-like performance, same face
+//   SESSION/ground_truth/landmarks.json                characteristic points; regions and scale
+//
+// Protocol.
+//   training   the range-of-motion frames except every `rom_test_every`-th (frames r-1, 2r-1,
+//              ...), with Gaussian noise of `noise_mm` per coordinate (seeded) added; the
+//              selection (every strategy) and the trained weights see only these
+//   held-out   the speech-like performance (the main figures) and the left-out range-of-motion
+//              frames (the extra column): the true feature-point trajectories of those frames
+//              (noise-free) are the input, every vertex of every frame the reference
+//   strategies paper-area, paper-motion (select/, the paper's method with area or motion quotas),
+//              fps, random (select/'s baselines), deim (animate/sensor_placement.h); all keep the
+//              characteristic points; N = percents of the vertex count, including them
+//   training-free  RBF on geodesic distance from the same points; its neutral is the true frame 0
+//              (sequence.ply: a neutral scan, no training frames)
+//   regions    mouth: vertices within mouth_radius_mm (Euclidean, neutral) of either cheilion;
+//              eyes: within eye_radius_mm of any endo- or exocanthion
+//   errors     per vertex and frame, the distance to the truth (mm): RMS, 95th percentile, max;
+//              KG error (Karni & Gotsman 2004) 100 ||X^ - X||_F / ||X - mean_t(X)||_F
+//   compression  full positions of the speech take (frames x V x 3 float32) against feature
+//              trajectories (frames x N x 3 float32) plus the stored weights (trained) or the
+//              neutral mesh positions (training-free)
+// Writes SESSION/evaluation/animate/{evaluation.json, error_vs_n.png} through a staging folder.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "animate/influence.h"
+#include "animate/rbf.h"
+#include "animate/sensor_placement.h"
+#include "select/range_of_motion.h"
+#include "select/sequence_analysis.h"
+
+namespace facecap {
+
+struct AnimateEvaluationOptions {
+  // N as percentages of the vertex count.
+  std::vector<double> percents = {0.5, 1.0, 2.0, 5.0};
+  // Any of paper-area, paper-motion, fps, random, deim.
+  std::vector<std::string> strategies = {"paper-area", "paper-motion", "fps", "random", "deim"};
+  // Gaussian noise added to every training coordinate, mm (sigma per axis), and its seed.
+  double noise_mm = 0.1;
+  uint32_t seed = 1;
+  // Every r-th range-of-motion frame is held out of training (the extra column); 0 = none.
+  int rom_test_every = 5;
+  // Radii of the mouth and eye regions, mm.
+  double mouth_radius_mm = 25.0;
+  double eye_radius_mm = 15.0;
+  // Selection sees the noisy training frames (as it would see a reconstruction); false: the
+  // clean ones.
+  bool noisy_selection = true;
+  AnimateOptions animate;
+  RbfOptions rbf;
+  DeimOptions deim;
+  SequenceAnalysisOptions analysis;
+  RangeOfMotionOptions range_of_motion;
+  void Check() const;  // throws InvalidInput
+};
+
+struct ErrorStats {
+  double rms_mm = 0, p95_mm = 0, max_mm = 0, kg = 0;
+};
+struct RegionErrors {
+  ErrorStats face, mouth, eyes;
+};
+
+struct AnimateEvaluationRow {
+  std::string strategy;
+  double percent = 0;
+  int points = 0;
+  RegionErrors trained;       // speech-like performance
+  RegionErrors trained_rom;   // left-out range-of-motion frames
+  RegionErrors rbf;           // training-free, speech-like performance
+  RegionErrors rbf_rom;       // training-free, left-out range-of-motion frames
+  double compression_trained = 0, compression_rbf = 0;
+  int64_t weights_bytes = 0;
+  double seconds_select = 0, seconds_train = 0, seconds_reconstruct = 0;
+};
+
+struct AnimateGoal {
+  std::string name;
+  double value = 0;
+  double limit = 0;
+  bool pass = false;
+  std::string detail;
+};
+
+struct AnimateEvaluation {
+  std::string session;
+  int vertices = 0;
+  int training_frames = 0, rom_test_frames = 0, heldout_frames = 0;
+  int mouth_vertices = 0, eye_vertices = 0;
+  AnimateEvaluationOptions options;
+  std::vector<AnimateEvaluationRow> rows;
+  std::vector<AnimateGoal> goals;
+  std::vector<std::string> findings;  // plain sentences: does the paper's strategy win?
+  double seconds_analysis = 0, seconds_total = 0;
+  std::string ToText() const;
+};
+
+// Runs the evaluation without writing anything. Throws IoError (missing ground truth, naming the
+// file) or InvalidInput (bad options, too few frames, missing landmarks).
+AnimateEvaluation EvaluateAnimate(const std::string& session,
+                                  const AnimateEvaluationOptions& options);
+// Runs it and writes `out_dir` (default SESSION/evaluation/animate) as a whole.
+AnimateEvaluation RunAnimateEvaluation(const std::string& session,
+                                       const AnimateEvaluationOptions& options,
+                                       const std::string& out_dir = "");
+
+}  // namespace facecap

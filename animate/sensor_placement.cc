@@ -1,0 +1,103 @@
+#include "animate/sensor_placement.h"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/QR>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "core/error.h"
+#include "core/rigid.h"
+
+namespace facecap {
+
+void DeimOptions::Check() const {
+  if (!(energy > 0 && energy <= 1)) {
+    throw InvalidInput("deim: energy must be in (0, 1] (got " + FormatNumber(energy) + ")");
+  }
+}
+
+void PadWithFarthestPoints(const VertexAdjacency& adjacency, const PositionsD& positions,
+                           int num_points, std::vector<int>* points) {
+  const int n = adjacency.num_vertices();
+  std::vector<double> distance(n, std::numeric_limits<double>::infinity());
+  if (points->empty()) points->push_back(0);
+  distance = GeodesicDistances(adjacency, positions, *points);
+  while (static_cast<int>(points->size()) < num_points) {
+    const int far = static_cast<int>(std::max_element(distance.begin(), distance.end()) -
+                                     distance.begin());
+    if (!(distance[far] > 0)) break;  // every vertex is a point already
+    points->push_back(far);
+    GeodesicOptions bounded;
+    bounded.max_distance = distance[far];
+    const std::vector<double> d = GeodesicDistances(adjacency, positions, {far}, bounded);
+    for (int v = 0; v < n; ++v) distance[v] = std::min(distance[v], d[v]);
+    // A vertex of another component never reached stays infinite: it is taken next.
+  }
+}
+
+DeimSelection SelectDeimPoints(const Mesh& topology, const std::vector<PositionsD>& frames,
+                               const std::vector<int>& fixed, int num_points,
+                               const DeimOptions& options) {
+  options.Check();
+  const int num_vertices = static_cast<int>(topology.n_vertices());
+  if (frames.size() < 2) throw InvalidInput("deim: at least 2 training frames are needed");
+  if (num_points < static_cast<int>(fixed.size()) || num_points > num_vertices) {
+    throw InvalidInput("deim: " + std::to_string(num_points) + " points requested, between " +
+                       std::to_string(fixed.size()) + " and " + std::to_string(num_vertices) +
+                       " possible");
+  }
+  std::vector<uint8_t> taken(num_vertices, 0);
+  DeimSelection result;
+  for (const int v : fixed) {
+    if (v < 0 || v >= num_vertices) {
+      throw InvalidInput("deim: fixed vertex " + std::to_string(v) + " is outside the topology");
+    }
+    if (!taken[v]) result.vertices.push_back(v);
+    taken[v] = 1;
+  }
+  // Frames rigidly aligned onto the first (all vertices, uniform weights), centred.
+  const int f_count = static_cast<int>(frames.size());
+  Eigen::MatrixXd data(3 * num_vertices, f_count);
+  for (int f = 0; f < f_count; ++f) {
+    const RigidTransform t = FitRigid(frames[f], frames[0]);
+    for (int v = 0; v < num_vertices; ++v) {
+      data.block<3, 1>(3 * v, f) = t.Apply(frames[f].row(v).transpose());
+    }
+  }
+  const Eigen::VectorXd mean = data.rowwise().mean();
+  data.colwise() -= mean;
+  // Thin PCA through the small Gram matrix.
+  const Eigen::MatrixXd gram = data.transpose() * data;
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(gram);
+  const Eigen::VectorXd values = eigen.eigenvalues().reverse().cwiseMax(0.0);
+  const double total = values.sum();
+  const int free_points = num_points - static_cast<int>(result.vertices.size());
+  int modes = 0;
+  double sum = 0;
+  while (modes < values.size() && total > 0 && sum < options.energy * total) sum += values[modes++];
+  modes = std::min(modes, free_points);
+  result.modes = modes;
+  if (modes > 0) {
+    Eigen::MatrixXd basis_t(modes, 3 * num_vertices);  // U_r^T
+    for (int m = 0; m < modes; ++m) {
+      const Eigen::VectorXd u =
+          data * eigen.eigenvectors().col(values.size() - 1 - m) / std::sqrt(values[m]);
+      basis_t.row(m) = u.transpose();
+    }
+    const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(basis_t);
+    const auto& pivots = qr.colsPermutation().indices();
+    for (int i = 0; i < modes; ++i) {
+      const int v = pivots[i] / 3;
+      if (taken[v]) continue;
+      taken[v] = 1;
+      result.vertices.push_back(v);
+      ++result.pivots;
+    }
+  }
+  const VertexAdjacency adjacency = BuildAdjacency(topology);
+  PadWithFarthestPoints(adjacency, frames[0], num_points, &result.vertices);
+  return result;
+}
+
+}  // namespace facecap

@@ -1,0 +1,38 @@
+// The strong data-driven baseline of the evaluation: sensor placement on a PCA basis of the
+// training performance (Q-DEIM: QR with column pivoting of the basis, Drmac & Gugercin 2016),
+// padded with geodesic farthest points, and the farthest-point padding itself.
+#pragma once
+
+#include <vector>
+
+#include "core/geometry.h"
+#include "core/mesh.h"
+
+namespace facecap {
+
+struct DeimOptions {
+  // PCA modes kept: the fewest whose energy (sum of squared singular values of the centred,
+  // rigidly aligned training frames) reaches this share; at most the free point count.
+  double energy = 0.999;
+  void Check() const;  // throws InvalidInput
+};
+
+struct DeimSelection {
+  std::vector<int> vertices;  // `fixed` first, then the QR pivots, then farthest points
+  int modes = 0;              // PCA modes used
+  int pivots = 0;             // vertices the QR pivots gave
+};
+
+// `frames`: the training frames (#frames of #V by 3). `fixed` (e.g. the landmarks) are kept
+// first. Throws InvalidInput for num_points below fixed.size() or above #V, fewer than 2 frames,
+// or a fixed vertex outside the topology.
+DeimSelection SelectDeimPoints(const Mesh& topology, const std::vector<PositionsD>& frames,
+                               const std::vector<int>& fixed, int num_points,
+                               const DeimOptions& options);
+
+// Adds geodesic farthest points (along edges, on `positions`) to `points` until it holds
+// `num_points`: each new point is the vertex farthest from all points so far.
+void PadWithFarthestPoints(const VertexAdjacency& adjacency, const PositionsD& positions,
+                           int num_points, std::vector<int>* points);
+
+}  // namespace facecap
