@@ -20,3 +20,11 @@ target_link_libraries(facecap PRIVATE facecap_landmarks)
 target_sources(facecap PRIVATE command_export.cc)
 target_link_libraries(facecap PRIVATE facecap_export)
 target_link_libraries(facecap PRIVATE facecap_animate)
+# facecap run: the stage table, session config sections, resume, report (app/pipeline.h).
+add_library(facecap_pipeline pipeline.cc pipeline_stages.cc run_config.cc report.cc)
+target_include_directories(facecap_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(facecap_pipeline
+  PUBLIC facecap_core facecap_capture facecap_reconstruct facecap_landmarks facecap_select
+  PRIVATE nlohmann_json::nlohmann_json yaml-cpp facecap_warnings)
+target_sources(facecap PRIVATE command_run.cc)
+target_link_libraries(facecap PRIVATE facecap_pipeline)

@@ -11,6 +11,8 @@ int RunEvaluateCommand(int argc, char** argv);
 int RunExportCommand(int argc, char** argv);
 int RunReconstructCommand(int argc, char** argv);
 int RunRegisterCommand(int argc, char** argv);
+int RunRunCommand(int argc, char** argv);
+int RunConfigCommand(int argc, char** argv);
 int RunSelectCommand(int argc, char** argv);
 int RunSynthCommand(int argc, char** argv);
 

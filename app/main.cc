@@ -35,6 +35,10 @@ const Command kCommands[] = {
      "register independently meshed frames into one topology (non-rigid ICP) -> PLY + PC2"},
     {"select", facecap::RunSelectCommand,
      "select N feature points on a mesh sequence (segments, range of motion, quotas)"},
+    {"run", facecap::RunRunCommand,
+     "the whole chain on a session folder, resumable, with a report (SESSION/report/)"},
+    {"config", facecap::RunConfigCommand,
+     "the stage sections of session.yaml: --print-defaults, --check FILE"},
     {"synth", facecap::RunSynthCommand,
      "render a synthetic capture session (videos, calibration take, exact ground truth)"},
 };

@@ -39,7 +39,11 @@ SessionConfig LoadSessionConfig(const std::string& session_or_yaml) {
     return fs::path(p).is_absolute() ? p : (yaml.parent_path() / p).lexically_normal().string();
   };
   if (root.IsNull()) throw InvalidInput(s.path + ": the session config is empty");
-  c.CheckKeys(root, "", {"session", "cameras", "calibration", "sync", "frames", "ground_truth"});
+  // The stage sections (capture:, reconstruct:, ...) are the stages' options, read and checked by
+  // `facecap run` (app/run_config.h); animate: and export: are kept for the stages to come.
+  c.CheckKeys(root, "", {"session", "cameras", "calibration", "sync", "frames", "ground_truth",
+                         "capture", "reconstruct", "landmarks", "select", "evaluate", "animate",
+                         "export"});
 
   s.name = yaml.parent_path().filename().string();
   if (const YAML::Node n = root["session"]) {

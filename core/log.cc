@@ -8,29 +8,56 @@
 #include <mutex>
 #include <sstream>
 
+#include "core/error.h"
+
 namespace facecap {
 namespace {
 std::atomic<int> g_level{static_cast<int>(LogLevel::kInfo)};
 std::mutex g_output_mutex;
+std::FILE* g_log_file = nullptr;  // guarded by g_output_mutex
+
+// Callers hold g_output_mutex.
+void AppendToLogFile(const char* prefix, const std::string& message) {
+  if (!g_log_file) return;
+  std::fprintf(g_log_file, "%s%s\n", prefix, message.c_str());
+  std::fflush(g_log_file);
+}
 }  // namespace
+
+void SetLogFile(const std::string& path) {
+  std::lock_guard<std::mutex> lock(g_output_mutex);
+  if (g_log_file) std::fclose(g_log_file);
+  g_log_file = nullptr;
+  if (path.empty()) return;
+  g_log_file = std::fopen(path.c_str(), "a");
+  if (!g_log_file) throw IoError("cannot open the log file " + path + " for appending");
+}
+
+void LogToFile(const std::string& message) {
+  std::lock_guard<std::mutex> lock(g_output_mutex);
+  AppendToLogFile("", message);
+}
 
 void SetLogLevel(LogLevel level) { g_level = static_cast<int>(level); }
 LogLevel GetLogLevel() { return static_cast<LogLevel>(g_level.load()); }
 
 void LogInfo(const std::string& message) {
-  if (GetLogLevel() < LogLevel::kInfo) return;
   std::lock_guard<std::mutex> lock(g_output_mutex);
+  AppendToLogFile("", message);
+  if (GetLogLevel() < LogLevel::kInfo) return;
   std::fprintf(stderr, "%s\n", message.c_str());
 }
 
 void LogVerbose(const std::string& message) {
-  if (GetLogLevel() < LogLevel::kVerbose) return;
   std::lock_guard<std::mutex> lock(g_output_mutex);
+  AppendToLogFile("", message);
+  if (GetLogLevel() < LogLevel::kVerbose) return;
   std::fprintf(stderr, "%s\n", message.c_str());
 }
 
 void LogWarning(const std::string& message) {
   std::lock_guard<std::mutex> lock(g_output_mutex);
+  AppendToLogFile("warning: ", message);
   std::fprintf(stderr, "warning: %s\n", message.c_str());
 }
 
@@ -69,6 +96,12 @@ void Progress::Advance(int64_t amount) {
 void Progress::Finish() {
   if (state_->finished) return;
   state_->finished = true;
+  {
+    std::lock_guard<std::mutex> lock(g_output_mutex);
+    AppendToLogFile("", label_ + ": " + std::to_string(state_->done.load()) + "/" +
+                            std::to_string(total_) + " in " +
+                            FormatFixed(state_->watch.Seconds(), 1) + " s");
+  }
   if (GetLogLevel() < LogLevel::kInfo) return;
   // Plain lines: the 100 % line was already printed by Advance.
   if (!state_->terminal && state_->last_step.load() >= 10) return;

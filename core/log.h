@@ -18,6 +18,13 @@ void LogInfo(const std::string& message);
 void LogVerbose(const std::string& message);
 void LogWarning(const std::string& message);
 
+// Also appends every message (verbose ones too, whatever the level) and each progress bar's final
+// line to `path` (e.g. SESSION/run.log, by `facecap run`); "" stops. Throws IoError when the file
+// cannot be opened for appending.
+void SetLogFile(const std::string& path);
+// Appends one line to the log file only (nothing when none is set).
+void LogToFile(const std::string& message);
+
 // Progress of one long piece of work (frames, vertices). Thread-safe Advance(). Draws a bar
 // when stderr is a terminal, otherwise prints a plain line at every 10 %. Silent when quiet.
 class Progress {

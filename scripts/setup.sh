@@ -30,6 +30,7 @@ PACKAGES=(
   libceres-dev libopencv-dev libopencv-contrib-dev colmap
   libdlib-dev libdlib-data libtinygltf-dev libnanoflann-dev
   libegl-dev libgl-dev libegl-mesa0 libgbm1 libpng-dev
+  chromium  # the report's rendering test (headless, tests/app/run_cli_test.cc)
   blender python3-numpy  # the exporters' client test (tests/animate/export_blender_test.cc)
 )
 # Node.js and npm only where no npm is on the PATH (a machine may carry a newer Node.js).

@@ -106,3 +106,6 @@ facecap_add_test(rbf_test animate/rbf_test.cc LIBS facecap_animate)
 facecap_add_test(evaluate_animate_test animate/evaluate_animate_test.cc
   LIBS facecap_animate facecap_capture nlohmann_json::nlohmann_json)
 add_dependencies(evaluate_animate_test facecap)
+facecap_add_test(run_config_test app/run_config_test.cc LIBS facecap_pipeline)
+facecap_add_test(pipeline_test app/pipeline_test.cc LIBS facecap_pipeline)
+facecap_add_test(run_cli_test app/run_cli_test.cc LIBS facecap_capture)

@@ -1,0 +1,348 @@
+#include "app/pipeline.h"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "core/error.h"
+#include "core/files.h"
+#include "core/log.h"
+
+namespace facecap {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kFingerprintFile = ".fingerprint";
+
+uint64_t Fnv1a(const std::string& text, uint64_t hash = 1469598103934665603ull) {
+  for (unsigned char c : text) {
+    hash ^= c;
+    hash *= 1099511628211ull;
+  }
+  return hash;
+}
+
+std::string Hex(uint64_t v) {
+  char buffer[17];
+  std::snprintf(buffer, sizeof buffer, "%016llx", static_cast<unsigned long long>(v));
+  return buffer;
+}
+
+std::string Relative(const std::string& session, const fs::path& p) {
+  std::error_code ec;
+  const fs::path rel = fs::relative(p, session, ec);
+  if (ec || rel.empty() || rel.string().rfind("..", 0) == 0) return p.string();
+  return rel.string();
+}
+
+void StampFile(const std::string& session, const fs::path& p, std::ostringstream* out) {
+  std::error_code ec;
+  const auto size = fs::file_size(p, ec);
+  const auto time = fs::last_write_time(p, ec);
+  const long long ns =
+      ec ? 0
+         : std::chrono::duration_cast<std::chrono::nanoseconds>(time.time_since_epoch()).count();
+  *out << Relative(session, p) << " " << (ec ? -1 : static_cast<long long>(size)) << " " << ns
+       << "\n";
+}
+
+std::string UtcNow() {
+  const std::time_t now = std::time(nullptr);
+  char buffer[32];
+  std::strftime(buffer, sizeof buffer, "%Y-%m-%d %H:%M:%S UTC", std::gmtime(&now));
+  return buffer;
+}
+
+struct Stored {
+  bool present = false;
+  std::string fingerprint, listing, options, finished;
+};
+
+Stored ReadStored(const std::string& folder) {
+  Stored s;
+  std::ifstream in(folder + "/" + kFingerprintFile);
+  if (!in) return s;
+  try {
+    nlohmann::json j;
+    in >> j;
+    s.fingerprint = j.value("fingerprint", "");
+    s.listing = j.value("inputs", "");
+    s.options = j.value("options", "");
+    s.finished = j.value("finished", "");
+    s.present = !s.fingerprint.empty();
+  } catch (const std::exception&) {
+    s.present = false;  // unreadable: as if absent, the stage runs again
+  }
+  return s;
+}
+
+// What differs between two input listings, for the "why it runs" line.
+std::string DescribeChange(const Stored& stored, const std::string& listing,
+                           const std::string& options) {
+  if (stored.options != options) return "options changed";
+  auto parse = [](const std::string& text) {
+    std::map<std::string, std::string> m;
+    std::istringstream in(text);
+    for (std::string line; std::getline(in, line);) {
+      const size_t space = line.find(' ');
+      m[line.substr(0, space)] = space == std::string::npos ? "" : line.substr(space + 1);
+    }
+    return m;
+  };
+  const auto before = parse(stored.listing), now = parse(listing);
+  std::vector<std::string> changed;
+  for (const auto& [path, stamp] : now) {
+    const auto it = before.find(path);
+    if (it == before.end()) changed.push_back(path + " is new");
+    else if (it->second != stamp) changed.push_back(path + " changed");
+  }
+  for (const auto& [path, stamp] : before) {
+    if (!now.count(path)) changed.push_back(path + " is gone");
+  }
+  if (changed.empty()) return "inputs changed";
+  std::string text = changed[0];
+  if (changed.size() > 1) text += " (and " + std::to_string(changed.size() - 1) + " more)";
+  return text;
+}
+
+bool PidRunning(long pid) {
+  if (pid <= 0) return false;
+  return kill(static_cast<pid_t>(pid), 0) == 0 || errno == EPERM;
+}
+
+// The PID in a ".NAME.facecap-tmp-PID[.ext]" / ".NAME.facecap-old-PID" name, or -1.
+long LeftoverPid(const std::string& name) {
+  for (const char* tag : {".facecap-tmp-", ".facecap-old-"}) {
+    const size_t at = name.find(tag);
+    if (name.empty() || name[0] != '.' || at == std::string::npos) continue;
+    const size_t start = at + std::string(tag).size();
+    size_t end = start;
+    while (end < name.size() && std::isdigit(static_cast<unsigned char>(name[end]))) ++end;
+    if (end > start) return std::stol(name.substr(start, end - start));
+  }
+  return -1;
+}
+
+class SessionLock {
+ public:
+  explicit SessionLock(const std::string& session) {
+    const std::string path = session + "/.facecap-run.lock";
+    fd_ = open(path.c_str(), O_RDWR | O_CREAT, 0644);
+    if (fd_ < 0) throw IoError("cannot create " + path);
+    if (flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      close(fd_);
+      throw InvalidInput("another facecap run is working on " + session +
+                         " (it holds .facecap-run.lock); wait for it or stop it");
+    }
+  }
+  ~SessionLock() { close(fd_); }  // releases the lock
+  SessionLock(const SessionLock&) = delete;
+  SessionLock& operator=(const SessionLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
+const char* StatusWord(StageOutcome::Status s) {
+  switch (s) {
+    case StageOutcome::Status::kRan:
+      return "ran";
+    case StageOutcome::Status::kUpToDate:
+      return "up to date";
+    case StageOutcome::Status::kNotApplicable:
+      return "not applicable";
+    case StageOutcome::Status::kNotRequested:
+      return "not requested";
+  }
+  return "?";
+}
+
+}  // namespace
+
+std::string PipelineReport::ToText() const {
+  std::ostringstream out;
+  for (const StageOutcome& s : stages) {
+    char line[256];
+    std::snprintf(line, sizeof line, "  %-12s %-15s %8s  %s\n", s.name.c_str(),
+                  StatusWord(s.status),
+                  s.status == StageOutcome::Status::kRan ? (FormatFixed(s.seconds, 1) + " s").c_str()
+                                                         : "",
+                  s.reason.c_str());
+    out << line;
+  }
+  out << "  total " << FormatFixed(seconds, 1) << " s\n";
+  return out.str();
+}
+
+std::string ComputeFingerprint(const std::string& session, const std::vector<std::string>& inputs,
+                               const std::string& options, std::string* listing) {
+  std::ostringstream stamps;
+  for (const std::string& input : inputs) {
+    std::error_code ec;
+    const fs::path p(input);
+    if (fs::is_directory(p, ec)) {
+      std::vector<fs::path> files;
+      for (const auto& e : fs::recursive_directory_iterator(p, ec)) {
+        if (e.is_regular_file(ec) && e.path().filename() != kFingerprintFile) {
+          files.push_back(e.path());
+        }
+      }
+      std::sort(files.begin(), files.end());
+      for (const fs::path& f : files) StampFile(session, f, &stamps);
+    } else if (fs::exists(p, ec)) {
+      StampFile(session, p, &stamps);
+    } else {
+      stamps << Relative(session, p) << " missing\n";
+    }
+  }
+  if (listing) *listing = stamps.str();
+  return Hex(Fnv1a(stamps.str(), Fnv1a(options)));
+}
+
+std::vector<std::string> RemoveInterruptedLeftovers(const std::string& session) {
+  std::vector<std::string> removed;
+  std::vector<fs::path> folders = {session};
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(session, ec)) {
+    if (e.is_directory(ec) && e.path().filename().string()[0] != '.') folders.push_back(e.path());
+  }
+  for (const fs::path& folder : folders) {
+    std::vector<fs::path> doomed;
+    for (const auto& e : fs::directory_iterator(folder, ec)) {
+      const long pid = LeftoverPid(e.path().filename().string());
+      if (pid > 0 && !PidRunning(pid)) doomed.push_back(e.path());
+    }
+    for (const fs::path& p : doomed) {
+      fs::remove_all(p, ec);
+      removed.push_back(Relative(session, p));
+    }
+  }
+  return removed;
+}
+
+PipelineReport RunPipeline(const std::vector<PipelineStage>& stages,
+                           const PipelineContext& context, const PipelineRunOptions& options) {
+  const Stopwatch total;
+  auto index_of = [&](const std::string& name, const char* flag) {
+    for (size_t i = 0; i < stages.size(); ++i) {
+      if (stages[i].name == name) return static_cast<int>(i);
+    }
+    std::string list;
+    for (const auto& s : stages) list += (list.empty() ? "" : ", ") + s.name;
+    throw InvalidInput(std::string(flag) + " " + name + ": no such stage (stages: " + list + ")");
+  };
+  if (!options.from.empty() && !options.only.empty()) {
+    throw InvalidInput("give --from or --only, not both");
+  }
+  const int from = options.from.empty() ? -1 : index_of(options.from, "--from");
+  const int only = options.only.empty() ? -1 : index_of(options.only, "--only");
+
+  const SessionLock lock(context.session);
+  for (const std::string& name : RemoveInterruptedLeftovers(context.session)) {
+    LogInfo("removed " + name + ", left by an interrupted run");
+  }
+
+  PipelineReport report;
+  const int n = static_cast<int>(stages.size());
+  for (int i = 0; i < n; ++i) {
+    const PipelineStage& stage = stages[i];
+    StageOutcome outcome;
+    outcome.name = stage.name;
+    const std::string tag = "[" + std::to_string(i + 1) + "/" + std::to_string(n) + "] " +
+                            stage.name + ": ";
+    std::string why_not;
+    if (stage.applies && !stage.applies(context, &why_not)) {
+      outcome.status = StageOutcome::Status::kNotApplicable;
+      outcome.reason = why_not;
+      LogInfo(tag + "not applicable (" + why_not + ")");
+      report.stages.push_back(outcome);
+      continue;
+    }
+    const std::string folder = context.session + "/" + stage.output;
+    const std::string opts = stage.options ? stage.options(context) : "";
+    std::string listing;
+    const std::string fingerprint =
+        ComputeFingerprint(context.session, stage.inputs ? stage.inputs(context) : std::vector<std::string>{},
+                           opts, &listing);
+    outcome.fingerprint = fingerprint;
+    const Stored stored = ReadStored(folder);
+    const bool output_present = fs::is_directory(folder);
+    const bool up_to_date = output_present && stored.present && stored.fingerprint == fingerprint;
+
+    const bool requested = only >= 0 ? i == only : from < 0 || i >= from;
+    if (!requested) {
+      if (!output_present) {
+        throw InvalidInput("stage " + stage.name + " has not run on " + context.session + " (no " +
+                           stage.output + "/): run without " +
+                           (only >= 0 ? "--only" : "--from") + " first");
+      }
+      if (!up_to_date) {
+        LogWarning(stage.name + "'s output is out of date (" +
+                   (stored.present ? DescribeChange(stored, listing, opts) : "no fingerprint") +
+                   "); not rerun, as " + (only >= 0 ? "--only" : "--from") + " asks");
+      }
+      outcome.status = StageOutcome::Status::kNotRequested;
+      outcome.reason = up_to_date ? "kept" : "kept, out of date";
+      LogVerbose(tag + "not requested, " + outcome.reason);
+      report.stages.push_back(outcome);
+      continue;
+    }
+    const bool forced = i == only || i == from || (from >= 0 && i > from);
+    if (up_to_date && !forced) {
+      outcome.status = StageOutcome::Status::kUpToDate;
+      outcome.reason = "inputs and options unchanged since " + stored.finished + " (fingerprint " +
+                       fingerprint + ")";
+      LogInfo(tag + "up to date, skipped: " + outcome.reason);
+      report.stages.push_back(outcome);
+      continue;
+    }
+    outcome.reason = forced                        ? std::string("forced by ") +
+                                                         (only >= 0 ? "--only" : "--from")
+                     : !output_present             ? "no output yet"
+                     : !stored.present             ? "no fingerprint (an earlier run did not finish it)"
+                                                   : DescribeChange(stored, listing, opts);
+    LogInfo(tag + "running (" + outcome.reason + ")");
+    const Stopwatch watch;
+    const std::string summary = stage.run(context);
+    outcome.seconds = watch.Seconds();
+    outcome.status = StageOutcome::Status::kRan;
+    if (!summary.empty()) {
+      LogToFile(summary);
+      if (!options.quiet) std::printf("%s", summary.c_str());
+      std::fflush(stdout);
+    }
+    if (!fs::is_directory(folder)) {
+      throw IoError("stage " + stage.name + " finished without writing " + folder);
+    }
+    // The inputs again: a stage may read an input that an earlier stage of this run rewrote,
+    // never its own outputs, so the listing taken before it ran is the right one.
+    nlohmann::json j = {{"stage", stage.name},
+                        {"fingerprint", fingerprint},
+                        {"finished", UtcNow()},
+                        {"seconds", outcome.seconds},
+                        {"options", opts},
+                        {"inputs", listing}};
+    WriteTextAtomically(folder + "/" + kFingerprintFile, j.dump(2) + "\n");
+    LogInfo(tag + "done in " + FormatFixed(outcome.seconds, 1) + " s");
+    report.stages.push_back(outcome);
+  }
+  report.seconds = total.Seconds();
+  return report;
+}
+
+}  // namespace facecap

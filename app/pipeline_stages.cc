@@ -1,0 +1,180 @@
+#include "app/pipeline_stages.h"
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "app/report.h"
+#include "capture/session.h"
+#include "core/error.h"
+#include "core/files.h"
+
+namespace facecap {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const RunSession& Session(const PipelineContext& c) {
+  return *static_cast<const RunSession*>(c.data);
+}
+
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw IoError("cannot read " + path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// The face videos (and the calibration videos or the given rig) of the session.
+std::vector<std::string> SessionInputs(const PipelineContext& c, bool calibration) {
+  const SessionConfig s = LoadSessionConfig(c.config_path);
+  std::vector<std::string> inputs;
+  for (const SessionCamera& cam : s.cameras) {
+    inputs.push_back(cam.video);
+    if (calibration && !cam.calibration_video.empty()) inputs.push_back(cam.calibration_video);
+  }
+  if (calibration && !s.rig_path.empty()) inputs.push_back(s.rig_path);
+  return inputs;
+}
+
+std::vector<std::string> In(const PipelineContext& c, std::vector<std::string> files,
+                            std::vector<std::string> more = {}) {
+  for (std::string& f : files) f = c.session + "/" + f;
+  files.insert(files.end(), more.begin(), more.end());
+  return files;
+}
+
+std::string Options(const PipelineContext& c, const std::string& section) {
+  return Session(c).session_text + "\n" + RunConfigSectionYaml(section, Session(c).config, false);
+}
+
+}  // namespace
+
+RunSession OpenRunSession(const std::string& session_or_config) {
+  const SessionConfig s = LoadSessionConfig(session_or_config);  // the session blocks
+  RunSession r;
+  r.folder = s.folder;
+  r.config_path = s.path;
+  r.ground_truth = s.ground_truth;
+  const std::string text = ReadText(s.path);
+  r.config = ParseRunConfig(s.path, text);  // the stage sections
+  r.session_text = SessionBlocksCanonical(s.path, text);
+  return r;
+}
+
+bool WriteResolvedConfig(const RunSession& session) {
+  const std::string text = ReadText(session.config_path);
+  const std::string resolved = ResolvedSessionYaml(text, session.config);
+  if (resolved == text) return false;
+  WriteTextAtomically(session.config_path, resolved);
+  return true;
+}
+
+std::vector<PipelineStage> FacecapStages() {
+  std::vector<PipelineStage> stages;
+
+  stages.push_back(
+      {"capture", "capture", nullptr,
+       [](const PipelineContext& c) { return SessionInputs(c, true); },
+       [](const PipelineContext& c) { return Options(c, "capture"); },
+       [](const PipelineContext& c) {
+         return RunCaptureStage(c.config_path, Session(c).config.capture).ToText();
+       }});
+
+  stages.push_back(
+      {"reconstruct", "reconstruct", nullptr,
+       [](const PipelineContext& c) {
+         return In(c, {"capture/rig.yaml", "capture/sync.json"}, SessionInputs(c, false));
+       },
+       [](const PipelineContext& c) { return Options(c, "reconstruct"); },
+       [](const PipelineContext& c) {
+         ReconstructOptions o = Session(c).config.reconstruct;
+         // One COLMAP program for every step (as `facecap reconstruct --colmap`).
+         o.fusion.run.executable = o.rig_check.run.executable;
+         o.poisson.run.executable = o.rig_check.run.executable;
+         return RunReconstructStage(c.config_path, o).ToText();
+       }});
+
+  stages.push_back(
+      {"landmarks", "landmarks", nullptr,
+       [](const PipelineContext& c) {
+         return In(c,
+                   {"capture/rig.yaml", "capture/sync.json", "reconstruct/sequence.ply",
+                    "reconstruct/sequence.pc2", "reconstruct/reconstruct.json"},
+                   SessionInputs(c, false));
+       },
+       [](const PipelineContext& c) { return Options(c, "landmarks"); },
+       [](const PipelineContext& c) {
+         return RunLandmarksStage(c.session, Session(c).config.landmarks).ToText();
+       }});
+
+  stages.push_back(
+      {"select", "select", nullptr,
+       [](const PipelineContext& c) {
+         return In(c, {"reconstruct/sequence.ply", "reconstruct/sequence.pc2",
+                       "landmarks/landmarks.json"});
+       },
+       [](const PipelineContext& c) { return Options(c, "select"); },
+       [](const PipelineContext& c) {
+         const SessionSelectOptions& o = Session(c).config.select;
+         SelectJob job;
+         job.sequence = c.session + "/reconstruct/sequence.ply";
+         job.cache = c.session + "/reconstruct/sequence.pc2";
+         job.landmarks = c.session + "/landmarks/landmarks.json";
+         job.selection = o.selection;
+         job.analysis = o.analysis;
+         job.range_of_motion = o.range_of_motion;
+         job.range_of_motion_mode = o.range_of_motion_mode;
+         job.write_picture = o.write_picture;
+         // RunSelectJob writes file by file: stage them so that select/ is whole or absent.
+         StagingFolder out(c.session + "/select");
+         job.out_dir = out.dir();
+         const std::string text = RunSelectJob(job).ToText();
+         out.Commit();
+         return text;
+       }});
+
+  stages.push_back(
+      {"evaluate", "evaluation/reconstruct",
+       [](const PipelineContext& c, std::string* why_not) {
+         const std::string& truth = Session(c).ground_truth;
+         if (truth.empty()) *why_not = "the session names no ground_truth";
+         else if (!fs::is_directory(truth)) *why_not = "no ground truth folder " + truth;
+         return why_not->empty();
+       },
+       [](const PipelineContext& c) {
+         const std::string gt = Session(c).ground_truth;
+         return In(c,
+                   {"capture/rig.yaml", "capture/sync.json", "reconstruct/reference.ply",
+                    "reconstruct/sequence.ply", "reconstruct/sequence.pc2",
+                    "reconstruct/reconstruct.json"},
+                   {gt + "/rig.yaml", gt + "/sync.json", gt + "/sequence.ply",
+                    gt + "/sequence.pc2"});
+       },
+       [](const PipelineContext& c) { return Options(c, "evaluate"); },
+       [](const PipelineContext& c) {
+         std::error_code ec;
+         fs::create_directories(c.session + "/evaluation", ec);
+         return RunReconstructEvaluation(c.session, Session(c).config.evaluate).ToText();
+       }});
+
+  stages.push_back(
+      {"report", "report", nullptr,
+       [](const PipelineContext& c) {
+         std::vector<std::string> inputs = ReportInputs(c.session);
+         inputs.push_back(c.config_path);
+         return inputs;
+       },
+       [](const PipelineContext&) { return std::string(kReportVersion); },
+       [](const PipelineContext& c) {
+         const ReportSummary r = WriteSessionReport(c.session);
+         return "report: " + r.index_html + " (" + std::to_string(r.images) + " pictures, " +
+                std::to_string(r.tables) + " tables)\n";
+       }});
+
+  return stages;
+}
+
+}  // namespace facecap

@@ -1,0 +1,710 @@
+#include "app/report.h"
+
+#include <algorithm>
+#include <cmath>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
+
+#include "capture/camera_rig.h"
+#include "capture/session.h"
+#include "capture/video.h"
+#include "core/error.h"
+#include "core/files.h"
+#include "core/image.h"
+#include "core/log.h"
+
+namespace facecap {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+const Rgb kWhite{255, 255, 255}, kInk{40, 40, 40}, kGrid{220, 220, 220};
+const std::vector<Rgb> kSeries = {{31, 119, 180}, {214, 39, 40}, {44, 160, 44}, {148, 103, 189},
+                                  {255, 127, 14}};
+
+bool Exists(const std::string& p) {
+  std::error_code ec;
+  return fs::is_regular_file(p, ec);
+}
+
+std::optional<json> ReadJson(const std::string& path) {
+  if (!Exists(path)) return std::nullopt;
+  try {
+    std::ifstream in(path);
+    json j;
+    in >> j;
+    return j;
+  } catch (const std::exception& e) {
+    LogWarning("report: cannot read " + path + ": " + e.what());
+    return std::nullopt;
+  }
+}
+
+std::string Escape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    switch (c) {
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '&': out += "&amp;"; break;
+      case '"': out += "&quot;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
+std::string Num(double v, int digits = 3) {
+  if (!std::isfinite(v)) return "-";
+  if (v == std::floor(v) && std::fabs(v) < 1e9) return std::to_string(static_cast<long long>(v));
+  return FormatFixed(v, digits);
+}
+
+std::string Cell(const json& v) {
+  if (v.is_null()) return "-";
+  if (v.is_boolean()) return v.get<bool>() ? "yes" : "no";
+  if (v.is_number()) return Num(v.get<double>());
+  if (v.is_string()) return Escape(v.get<std::string>());
+  if (v.is_array()) {
+    bool scalars = v.size() <= 8;
+    for (const json& e : v) scalars = scalars && (e.is_number() || e.is_string());
+    if (scalars) {
+      std::string s;
+      for (const json& e : v) s += (s.empty() ? "" : ", ") + Cell(e);
+      return s;
+    }
+    return std::to_string(v.size()) + " entries";
+  }
+  return "{...}";
+}
+
+// Value at a dotted path ("seconds.total"), or null.
+json At(const json& j, const std::string& path) {
+  const json* p = &j;
+  std::stringstream ks(path);
+  for (std::string k; std::getline(ks, k, '.');) {
+    if (!p->is_object() || !p->contains(k)) return nullptr;
+    p = &(*p)[k];
+  }
+  return *p;
+}
+
+class Page {
+ public:
+  void Raw(const std::string& html) { html_ += html; }
+  void Heading(const std::string& id, const std::string& title) {
+    html_ += "<h2 id=\"" + id + "\">" + Escape(title) + "</h2>\n";
+    toc_ += "<a href=\"#" + id + "\">" + Escape(title) + "</a> ";
+  }
+  void Para(const std::string& text) { html_ += "<p>" + Escape(text) + "</p>\n"; }
+  void Missing(const std::string& what, const std::string& stage) {
+    html_ += "<p class=\"missing\">" + Escape(what) + " is missing: `" + Escape(stage) +
+             "` writes it.</p>\n";
+  }
+  void Picture(const std::string& file, const std::string& caption) {
+    html_ += "<figure><img src=\"" + Escape(file) + "\" alt=\"" + Escape(caption) +
+             "\"><figcaption>" + Escape(caption) + "</figcaption></figure>\n";
+    ++images_;
+  }
+  // A table of rows (first row = header).
+  void Table(const std::vector<std::vector<std::string>>& rows, const std::string& caption = "") {
+    if (rows.empty()) return;
+    html_ += "<table>";
+    if (!caption.empty()) html_ += "<caption>" + Escape(caption) + "</caption>";
+    for (size_t r = 0; r < rows.size(); ++r) {
+      html_ += "<tr>";
+      for (const std::string& c : rows[r]) html_ += r == 0 ? "<th>" + c + "</th>" : "<td>" + c + "</td>";
+      html_ += "</tr>";
+    }
+    html_ += "</table>\n";
+    ++tables_;
+  }
+  // Key/value rows for dotted paths that exist in j.
+  void Figures(const json& j, const std::vector<std::pair<std::string, std::string>>& keys,
+               const std::string& caption) {
+    std::vector<std::vector<std::string>> rows = {{"figure", "value"}};
+    for (const auto& [path, label] : keys) {
+      const json v = At(j, path);
+      if (!v.is_null()) rows.push_back({Escape(label), Cell(v)});
+    }
+    if (rows.size() > 1) Table(rows, caption);
+  }
+  // An array of objects as a table, with the given columns (dotted paths) or all scalar keys.
+  void Rows(const json& array, std::vector<std::string> columns, const std::string& caption,
+            size_t max_rows = 40) {
+    if (!array.is_array() || array.empty()) return;
+    if (columns.empty()) {
+      for (const json& e : array) {
+        if (!e.is_object()) continue;
+        for (const auto& [k, v] : e.items()) {
+          if (!v.is_object() && std::find(columns.begin(), columns.end(), k) == columns.end()) {
+            columns.push_back(k);
+          }
+        }
+      }
+    }
+    std::vector<std::vector<std::string>> rows;
+    std::vector<std::string> header;
+    for (const auto& c : columns) header.push_back(Escape(c));
+    rows.push_back(header);
+    for (size_t i = 0; i < array.size() && i < max_rows; ++i) {
+      std::vector<std::string> row;
+      for (const auto& c : columns) row.push_back(Cell(At(array[i], c)));
+      rows.push_back(row);
+    }
+    Table(rows, caption + (array.size() > max_rows ? " (first " + std::to_string(max_rows) +
+                                                         " of " + std::to_string(array.size()) + ")"
+                                                   : ""));
+  }
+  // Every scalar of a JSON file, flattened, folded away.
+  void AllFigures(const json& j, const std::string& file) {
+    std::vector<std::vector<std::string>> rows = {{"key", "value"}};
+    std::function<void(const json&, const std::string&)> walk = [&](const json& v,
+                                                                    const std::string& path) {
+      if (v.is_object()) {
+        for (const auto& [k, e] : v.items()) walk(e, path.empty() ? k : path + "." + k);
+      } else if (v.is_array() && !v.empty() && (v[0].is_object() || v[0].is_array())) {
+        rows.push_back({Escape(path), std::to_string(v.size()) + " entries"});
+      } else {
+        rows.push_back({Escape(path), Cell(v)});
+      }
+    };
+    walk(j, "");
+    html_ += "<details><summary>every figure of " + Escape(file) + "</summary>";
+    Table(rows);
+    html_ += "</details>\n";
+  }
+
+  std::string Html(const std::string& title, const std::string& generated) const {
+    std::string page =
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>" +
+        Escape(title) +
+        "</title>\n<style>body{font-family:sans-serif;max-width:1200px;margin:1em auto;"
+        "padding:0 1em;color:#222}table{border-collapse:collapse;margin:.5em 0 1em}"
+        "td,th{border:1px solid #ccc;padding:2px 8px;text-align:right;font-size:90%}"
+        "th{background:#eee}caption{text-align:left;font-weight:bold;padding:4px 0}"
+        "td:first-child{text-align:left}img{max-width:100%;border:1px solid #ddd}"
+        "figure{margin:.5em 0}figcaption{color:#555;font-size:90%}.missing{color:#a33}"
+        "nav a{margin-right:1em}pre{background:#f6f6f6;padding:.5em;overflow:auto;"
+        "font-size:85%}</style>\n"
+        // The broken-image check (see report.h): counts after the load event.
+        "<script>window.addEventListener('load',function(){var im=document.images,b=0;"
+        "for(var i=0;i<im.length;i++){if(!im[i].complete||im[i].naturalWidth===0)b++;}"
+        "document.body.setAttribute('data-images',im.length);"
+        "document.body.setAttribute('data-broken-images',b);});</script>\n"
+        "</head><body>\n<h1>" +
+        Escape(title) + "</h1>\n<p>" + Escape(generated) + "</p>\n<nav>" + toc_ + "</nav>\n";
+    return page + html_ + "</body></html>\n";
+  }
+  int images() const { return images_; }
+  int tables() const { return tables_; }
+
+ private:
+  std::string html_, toc_;
+  int images_ = 0, tables_ = 0;
+};
+
+// ---- pictures drawn here ----
+
+struct Series {
+  std::string name;
+  std::vector<double> y;
+};
+
+// A line plot of series over x, with axes, ticks and a legend.
+Image Plot(const std::string& title, const std::vector<double>& x, const std::vector<Series>& series,
+           const std::string& x_label, const std::string& y_label) {
+  const int w = 900, h = 340, left = 70, right = 20, top = 36, bottom = 50;
+  Image img(w, h, kWhite);
+  double x0 = 0, x1 = 1, y0 = 0, y1 = 0;
+  if (!x.empty()) {
+    x0 = *std::min_element(x.begin(), x.end());
+    x1 = *std::max_element(x.begin(), x.end());
+  }
+  if (x1 <= x0) x1 = x0 + 1;
+  for (const Series& s : series) {
+    for (double v : s.y) {
+      if (std::isfinite(v)) y1 = std::max(y1, v);
+    }
+  }
+  if (y1 <= y0) y1 = 1;
+  y1 *= 1.08;
+  auto px = [&](double v) { return left + (v - x0) / (x1 - x0) * (w - left - right); };
+  auto py = [&](double v) { return h - bottom - (v - y0) / (y1 - y0) * (h - top - bottom); };
+  DrawText(img, left, 10, title, kInk, 2);
+  for (int t = 0; t <= 5; ++t) {
+    const double v = y0 + (y1 - y0) * t / 5;
+    DrawLine(img, left, py(v), w - right, py(v), kGrid, 1);
+    const std::string label = FormatFixed(v, v < 10 ? 2 : 0);
+    DrawText(img, left - 6 - TextSize(label)[0], static_cast<int>(py(v)) - 3, label, kInk);
+  }
+  for (int t = 0; t <= 6; ++t) {
+    const double v = x0 + (x1 - x0) * t / 6;
+    const std::string label = Num(std::round(v));
+    DrawText(img, static_cast<int>(px(v)) - TextSize(label)[0] / 2, h - bottom + 6, label, kInk);
+  }
+  DrawLine(img, left, h - bottom, w - right, h - bottom, kInk, 1);
+  DrawLine(img, left, top, left, h - bottom, kInk, 1);
+  DrawText(img, (w - TextSize(x_label)[0]) / 2, h - 18, x_label, kInk);
+  DrawText(img, 6, top - 12, y_label, kInk);
+  int legend_x = w - right - 10;
+  for (size_t k = 0; k < series.size(); ++k) {
+    const Rgb colour = kSeries[k % kSeries.size()];
+    const Series& s = series[k];
+    for (size_t i = 0; i + 1 < s.y.size() && i + 1 < x.size(); ++i) {
+      if (std::isfinite(s.y[i]) && std::isfinite(s.y[i + 1])) {
+        DrawLine(img, px(x[i]), py(s.y[i]), px(x[i + 1]), py(s.y[i + 1]), colour, 2);
+      }
+    }
+    for (size_t i = 0; i < s.y.size() && i < x.size(); ++i) {
+      if (std::isfinite(s.y[i])) FillDisc(img, px(x[i]), py(s.y[i]), 2.5, colour, colour, 0);
+    }
+    legend_x -= TextSize(s.name)[0] + 30;
+    FillRect(img, legend_x, 14, 14, 4, colour);
+    DrawText(img, legend_x + 18, 12, s.name, kInk);
+  }
+  return img;
+}
+
+// The cameras seen from above (world x to the right, world z up the picture: the direction the
+// rig looks), with each camera's optical axis and name, and the point nearest every axis.
+Image RigTopView(const CameraRig& rig) {
+  const int w = 700, h = 520, margin = 60;
+  Image img(w, h, kWhite);
+  std::vector<Eigen::Vector3d> centres, axes;
+  for (const Camera& c : rig.cameras) {
+    centres.push_back(c.Center());
+    axes.push_back(c.ViewDirection());
+  }
+  // The point nearest all optical axes (least squares): where the rig looks.
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (size_t i = 0; i < centres.size(); ++i) {
+    const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - axes[i] * axes[i].transpose();
+    A += P;
+    b += P * centres[i];
+  }
+  Eigen::Vector3d target = centres.empty() ? Eigen::Vector3d::Zero() : centres[0];
+  if (centres.size() >= 2 && std::fabs(A.determinant()) > 1e-9) target = A.ldlt().solve(b);
+  double xmin = target.x(), xmax = target.x(), zmin = target.z(), zmax = target.z();
+  for (const auto& c : centres) {
+    xmin = std::min(xmin, c.x()), xmax = std::max(xmax, c.x());
+    zmin = std::min(zmin, c.z()), zmax = std::max(zmax, c.z());
+  }
+  const double span = std::max({xmax - xmin, zmax - zmin, 1.0});
+  const double scale = std::min(w - 2 * margin, h - 2 * margin) / span;
+  const double cx = (xmin + xmax) / 2, cz = (zmin + zmax) / 2;
+  auto X = [&](double x) { return w / 2.0 + (x - cx) * scale; };
+  auto Y = [&](double z) { return h / 2.0 - (z - cz) * scale; };
+  DrawText(img, 10, 10, "rig seen from above (world x right, z up; mm)", kInk, 1);
+  for (size_t i = 0; i < centres.size(); ++i) {
+    const Eigen::Vector3d& c = centres[i];
+    DrawLine(img, X(c.x()), Y(c.z()), X(target.x()), Y(target.z()), kGrid, 1);
+    const Eigen::Vector3d tip = c + axes[i] * 0.25 * span;
+    DrawLine(img, X(c.x()), Y(c.z()), X(tip.x()), Y(tip.z()), kSeries[0], 2);
+    FillDisc(img, X(c.x()), Y(c.z()), 7, {255, 200, 80}, kInk, 1.5);
+    DrawText(img, static_cast<int>(X(c.x())) + 10, static_cast<int>(Y(c.z())) + 6,
+             rig.cameras[i].name, kInk, 2);
+  }
+  FillDisc(img, X(target.x()), Y(target.z()), 6, kSeries[1], kInk, 1);
+  DrawText(img, static_cast<int>(X(target.x())) + 9, static_cast<int>(Y(target.z())) - 4,
+           "where the axes meet", kSeries[1]);
+  // Scale bar: 100 mm.
+  const double bar = 100 * scale;
+  DrawLine(img, 20, h - 24, 20 + bar, h - 24, kInk, 2);
+  DrawText(img, 20, h - 18, "100 mm", kInk);
+  return img;
+}
+
+// One frame of each camera, side by side (two per row beyond two cameras), with the names.
+std::optional<Image> CameraFrames(const std::string& session, std::string* caption) {
+  SessionConfig s;
+  try {
+    s = LoadSessionConfig(session);
+  } catch (const Error&) {
+    return std::nullopt;
+  }
+  std::map<std::string, int> zero;
+  if (const auto sync = ReadJson(session + "/capture/sync.json")) {
+    for (const json& c : At(*sync, "face.cameras")) zero[c.value("name", "")] = c.value("zero_frame", 0);
+  }
+  std::vector<Image> frames;
+  std::vector<std::string> names;
+  for (const SessionCamera& cam : s.cameras) {
+    try {
+      VideoReader reader(cam.video);
+      const int index = std::clamp(zero[cam.name] + s.first_frame, 0,
+                                   std::max(0, reader.info().frame_count - 1));
+      reader.SkipTo(index);
+      Image frame;
+      if (!reader.Read(&frame)) continue;
+      frames.push_back(std::move(frame));
+      names.push_back(cam.name);
+    } catch (const Error& e) {
+      LogWarning("report: no frame of " + cam.name + ": " + e.what());
+    }
+  }
+  if (frames.empty()) return std::nullopt;
+  // Scale every frame to 320 px wide.
+  const int tile_w = 320;
+  const int tile_h = static_cast<int>(std::lround(tile_w * static_cast<double>(frames[0].height) /
+                                                  frames[0].width));
+  const int cols = std::min<int>(4, static_cast<int>(frames.size()));
+  const int rows = (static_cast<int>(frames.size()) + cols - 1) / cols;
+  Image out(cols * tile_w, rows * (tile_h + 16), kWhite);
+  for (size_t k = 0; k < frames.size(); ++k) {
+    const int ox = static_cast<int>(k % cols) * tile_w, oy = static_cast<int>(k / cols) * (tile_h + 16);
+    const Image& f = frames[k];
+    for (int y = 0; y < tile_h; ++y) {
+      for (int x = 0; x < tile_w; ++x) {
+        const int sx = std::min(f.width - 1, x * f.width / tile_w);
+        const int sy = std::min(f.height - 1, y * f.height / tile_h);
+        out.Set(ox + x, oy + 16 + y, f.At(sx, sy));
+      }
+    }
+    DrawText(out, ox + 4, oy + 4, names[k], kInk);
+  }
+  *caption = "synchronized frame " + std::to_string(s.first_frame) +
+             " (the first of the session) of every camera";
+  return out;
+}
+
+// Copies SESSION/<from> into the report as `name`; false when it is not there.
+bool CopyPicture(const std::string& session, const std::string& from, const StagingFolder& out,
+                 const std::string& name) {
+  const std::string src = session + "/" + from;
+  if (!Exists(src)) return false;
+  std::error_code ec;
+  fs::copy_file(src, out.File(name), fs::copy_options::overwrite_existing, ec);
+  if (ec) throw IoError("cannot copy " + src + " into the report: " + ec.message());
+  return true;
+}
+
+std::vector<double> Column(const json& array, const std::string& path) {
+  std::vector<double> v;
+  if (!array.is_array()) return v;
+  for (const json& e : array) {
+    const json x = At(e, path);
+    v.push_back(x.is_number() ? x.get<double>() : std::numeric_limits<double>::quiet_NaN());
+  }
+  return v;
+}
+
+std::string UtcNow() {
+  const std::time_t now = std::time(nullptr);
+  char buffer[32];
+  std::strftime(buffer, sizeof buffer, "%Y-%m-%d %H:%M:%S UTC", std::gmtime(&now));
+  return buffer;
+}
+
+const std::vector<std::pair<std::string, std::string>> kStageFolders = {
+    {"capture", "capture"},   {"reconstruct", "reconstruct"},
+    {"landmarks", "landmarks"}, {"select", "select"},
+    {"evaluate", "evaluation/reconstruct"}};
+
+}  // namespace
+
+std::vector<std::string> ReportInputs(const std::string& session_folder) {
+  std::vector<std::string> files;
+  for (const char* f :
+       {"capture/rig.yaml", "capture/calibration.json", "capture/sync.json",
+        "capture/calibration.png", "reconstruct/reconstruct.json", "reconstruct/overlay.png",
+        "landmarks/landmarks.json", "landmarks/report.json", "landmarks/landmarks.png",
+        "select/report.json", "select/selection.png", "select/feature_points.json",
+        "evaluation/reconstruct/evaluation.json", "evaluation/reconstruct/geometry_error.png",
+        "ground_truth/rig.yaml", "ground_truth/landmarks.json", "ground_truth/cameras.png"}) {
+    files.push_back(session_folder + "/" + f);
+  }
+  // The stages' fingerprints stand for their inputs (the videos, for cameras.png).
+  for (const auto& [stage, folder] : kStageFolders) {
+    files.push_back(session_folder + "/" + folder + "/.fingerprint");
+  }
+  return files;
+}
+
+ReportSummary WriteSessionReport(const std::string& session_folder) {
+  const std::string session = fs::absolute(session_folder).lexically_normal().string();
+  if (!fs::is_directory(session)) throw IoError("session folder " + session + " does not exist");
+  StagingFolder out(session + "/report");
+  Page page;
+  const std::string name = fs::path(session).filename().string();
+
+  // The run.
+  page.Heading("run", "Stages");
+  {
+    std::vector<std::vector<std::string>> rows = {{"stage", "output", "finished", "seconds"}};
+    for (const auto& [stage, folder] : kStageFolders) {
+      const auto fp = ReadJson(session + "/" + folder + "/.fingerprint");
+      const bool present = fs::is_directory(session + "/" + folder);
+      rows.push_back({stage, folder + "/",
+                      fp ? Escape(fp->value("finished", "")) : present ? "(run alone)" : "not run",
+                      fp ? Num(fp->value("seconds", 0.0), 1) : "-"});
+    }
+    page.Table(rows, "what each stage wrote into the session (seconds: wall time in facecap run)");
+  }
+
+  // The rig.
+  page.Heading("rig", "Rig");
+  {
+    std::string rig_path = session + "/capture/rig.yaml", which = "calibrated (capture/rig.yaml)";
+    if (!Exists(rig_path)) rig_path = session + "/ground_truth/rig.yaml", which = "true (ground_truth/rig.yaml)";
+    if (Exists(rig_path)) {
+      try {
+        const CameraRig rig = ReadRigYaml(rig_path);
+        WritePng(out.File("rig.png"), RigTopView(rig));
+        page.Picture("rig.png", "camera layout, " + which);
+        std::vector<std::vector<std::string>> rows = {
+            {"camera", "size px", "fx px", "fy px", "centre x mm", "y mm", "z mm", "k1",
+             "reprojection RMS px"}};
+        for (const Camera& c : rig.cameras) {
+          const Eigen::Vector3d o = c.Center();
+          rows.push_back({Escape(c.name), std::to_string(c.width) + "x" + std::to_string(c.height),
+                          Num(c.K(0, 0), 1), Num(c.K(1, 1), 1), Num(o.x(), 1), Num(o.y(), 1),
+                          Num(o.z(), 1), Num(c.distortion(0), 4),
+                          c.reprojection_rms_px >= 0 ? Num(c.reprojection_rms_px) : "-"});
+        }
+        page.Table(rows, "cameras (" + which + ")");
+      } catch (const Error& e) {
+        page.Para("the rig could not be read: " + std::string(e.what()));
+      }
+    } else {
+      page.Missing("capture/rig.yaml", "facecap capture");
+    }
+    std::string caption;
+    if (auto frames = CameraFrames(session, &caption)) {
+      WritePng(out.File("cameras.png"), *frames);
+      page.Picture("cameras.png", caption);
+    } else if (CopyPicture(session, "ground_truth/cameras.png", out, "cameras.png")) {
+      page.Picture("cameras.png", "one frame of every camera (ground_truth/cameras.png)");
+    }
+  }
+
+  // Capture.
+  page.Heading("capture", "Capture: synchronization and calibration");
+  if (const auto sync = ReadJson(session + "/capture/sync.json")) {
+    page.Rows(At(*sync, "face.cameras"), {"name", "zero_frame", "score", "frames"},
+              "face take: each camera's zero frame (the flash), video frames");
+    page.Figures(*sync, {{"face.method", "method"}, {"face.first", "first common frame"},
+                         {"face.last", "last common frame"}},
+                 "face take: common range");
+  } else {
+    page.Missing("capture/sync.json", "facecap capture");
+  }
+  if (const auto cal = ReadJson(session + "/capture/calibration.json")) {
+    page.Figures(*cal, {{"rms_px", "reprojection RMS, all cameras (px)"},
+                        {"corners_used", "corners used"}, {"board_poses", "board poses"},
+                        {"iterations", "bundle adjustment iterations"}, {"world_frame", "world frame"}},
+                 "calibration");
+    page.Rows((*cal)["cameras"], {"name", "rms_px", "initial_rms_px", "max_error_px",
+                                  "corners_used", "corners_rejected", "views_used"},
+              "calibration per camera (px)");
+    if (CopyPicture(session, "capture/calibration.png", out, "calibration.png")) {
+      page.Picture("calibration.png", "detected board corners and the calibrated reprojections");
+    }
+    page.AllFigures(*cal, "capture/calibration.json");
+  } else if (fs::is_directory(session + "/capture")) {
+    page.Para("no calibration.json: the session gives its rig (calibration.rig), used as is.");
+  }
+
+  // Reconstruct.
+  page.Heading("reconstruct", "Reconstruction and tracking");
+  if (const auto rec = ReadJson(session + "/reconstruct/reconstruct.json")) {
+    page.Figures(*rec,
+                 {{"first_frame", "first frame (synchronized)"}, {"frame_count", "frames"},
+                  {"reference_frame", "reference frame"}, {"cameras", "cameras"},
+                  {"stereo.min_depth_mm", "depth range from, mm"},
+                  {"stereo.max_depth_mm", "depth range to, mm"},
+                  {"rig_check.adjusted_mean_error_px", "rig check: mean error after BA, px"},
+                  {"fused_points", "fused points"}, {"poisson_vertices", "Poisson vertices"},
+                  {"vertices", "reference mesh vertices"}, {"faces", "reference mesh faces"}},
+                 "reference frame");
+    page.Figures(*rec,
+                 {{"seconds.decode", "decode"}, {"seconds.rig_check", "rig check (COLMAP)"},
+                  {"seconds.stereo", "dense stereo"}, {"seconds.fusion", "fusion (COLMAP)"},
+                  {"seconds.poisson", "Poisson (COLMAP)"}, {"seconds.cleanup", "cleanup"},
+                  {"seconds.reference", "reference frame in all"},
+                  {"seconds.tracking", "tracking"}, {"seconds.per_frame", "per tracked frame"},
+                  {"seconds.total", "total"}, {"seconds.cpu", "CPU"}},
+                 "timings, seconds");
+    page.Rows(At(*rec, "rig_check.cameras"), {}, "rig check per camera");
+    if (CopyPicture(session, "reconstruct/overlay.png", out, "overlay.png")) {
+      page.Picture("overlay.png", "the tracked mesh over a camera's image: reference and last frame");
+    }
+    const json& frames = (*rec)["frames"];
+    if (frames.is_array() && frames.size() > 1) {
+      const std::vector<double> x = Column(frames, "synchronized_frame");
+      WritePng(out.File("tracking.png"),
+               Plot("tracking quality per frame", x,
+                    {{"coverage", Column(frames, "coverage")},
+                     {"visible", Column(frames, "visible_fraction")},
+                     {"anchored", Column(frames, "anchored_fraction")},
+                     {"residual px", Column(frames, "mean_residual_px")}},
+                    "synchronized frame", "fraction / px"));
+      page.Picture("tracking.png", "per tracked frame: fractions of vertices with data, and the "
+                                   "mean reprojection residual (px)");
+    }
+    page.AllFigures(*rec, "reconstruct/reconstruct.json");
+  } else {
+    page.Missing("reconstruct/reconstruct.json", "facecap reconstruct");
+  }
+
+  // Evaluation against the ground truth.
+  std::optional<json> eval = ReadJson(session + "/evaluation/reconstruct/evaluation.json");
+  if (eval) {
+    page.Heading("evaluation", "Against the ground truth");
+    page.Rows((*eval)["goals"], {"figure", "unit", "goal", "measured", "result"}, "goals");
+    page.Rows((*eval)["cameras"], {}, "cameras against the true rig");
+    page.Figures(*eval,
+                 {{"reference.geometry.rms_mm", "reference mesh: RMS distance to the true surface, mm"},
+                  {"reference.geometry.p95_mm", "reference mesh: p95, mm"},
+                  {"reference.geometry.max_mm", "reference mesh: max, mm"},
+                  {"reference.geometry_after_rigid_refit.rms_mm", "after a rigid refit: RMS, mm"},
+                  {"reference.coverage", "coverage of the seen face"},
+                  {"tracked.geometry.rms_mm", "tracked frames: RMS distance, mm"},
+                  {"tracked.last_drift.rms_mm", "drift at the last frame: RMS, mm"},
+                  {"tracked.last_drift.max_mm", "drift at the last frame: max, mm"},
+                  {"alignment.rms_mm", "rig alignment residual, mm"}},
+                 "geometry and drift");
+    if (CopyPicture(session, "evaluation/reconstruct/geometry_error.png", out, "geometry_error.png")) {
+      page.Picture("geometry_error.png",
+                   "the reference mesh coloured by its signed distance to the true surface");
+    }
+    const json per_frame = At(*eval, "tracked.per_frame");
+    if (per_frame.is_array() && !per_frame.empty()) {
+      WritePng(out.File("drift.png"),
+               Plot("geometry and drift per tracked frame (RMS, mm)", Column(per_frame, "frame"),
+                    {{"geometry", Column(per_frame, "geometry.rms_mm")},
+                     {"drift", Column(per_frame, "drift.rms_mm")},
+                     {"footpoint drift", Column(per_frame, "footpoint_drift.rms_mm")}},
+                    "synchronized frame", "mm"));
+      page.Picture("drift.png", "per tracked frame: RMS distance to the true surface, and drift "
+                                "from the true skin point each vertex started on");
+    }
+    page.AllFigures(*eval, "evaluation/reconstruct/evaluation.json");
+  }
+
+  // Landmarks.
+  page.Heading("landmarks", "Landmarks and scale");
+  const auto lm = ReadJson(session + "/landmarks/landmarks.json");
+  if (const auto lr = ReadJson(session + "/landmarks/report.json")) {
+    page.Figures(*lr, {{"intercanthal_width_mm", "intercanthal width, mm"},
+                       {"population", "population"},
+                       {"population_mean_mm", "population mean, mm"},
+                       {"mesh_only_endocanthion_left_mm", "mesh-only cross-check, left, mm"},
+                       {"mesh_only_endocanthion_right_mm", "mesh-only cross-check, right, mm"},
+                       {"frames", "frames"}},
+                 "scale");
+    page.Rows((*lr)["landmarks"], {}, "per landmark");
+    if (CopyPicture(session, "landmarks/landmarks.png", out, "landmarks.png")) {
+      page.Picture("landmarks.png", "the 68-point detections in the camera that saw the face best");
+    }
+    // Errors against the true landmarks, in the true world (the evaluation's alignment), when
+    // tracked frame 0 is the true frame 0's synchronized frame.
+    const auto truth = ReadJson(session + "/ground_truth/landmarks.json");
+    if (lm && truth && eval) {
+      const json rot = At(*eval, "alignment.truth_from_calibrated.rotation");
+      const json tra = At(*eval, "alignment.truth_from_calibrated.translation_mm");
+      const int first = At(*eval, "frames.first_frame").is_number()
+                            ? At(*eval, "frames.first_frame").get<int>() : -1;
+      const int offset = At(*eval, "frames.truth_offset").is_number()
+                             ? At(*eval, "frames.truth_offset").get<int>() : -2;
+      if (rot.is_array() && tra.is_array() && first == offset) {
+        Eigen::Matrix3d R;
+        Eigen::Vector3d t;
+        for (int r = 0; r < 3; ++r) {
+          for (int c = 0; c < 3; ++c) R(r, c) = rot[r][c].get<double>();
+          t(r) = tra[r].get<double>();
+        }
+        std::map<std::string, Eigen::Vector3d> true_pos;
+        for (const json& l : (*truth)["landmarks"]) {
+          if (l.contains("position")) {
+            true_pos[l.value("name", "")] =
+                Eigen::Vector3d(l["position"][0].get<double>(), l["position"][1].get<double>(),
+                                l["position"][2].get<double>());
+          }
+        }
+        std::vector<std::vector<std::string>> rows = {{"landmark", "error mm", "dx", "dy", "dz"}};
+        for (const json& l : (*lm)["landmarks"]) {
+          const auto it = true_pos.find(l.value("name", ""));
+          if (it == true_pos.end() || !l.contains("position")) continue;
+          const Eigen::Vector3d p(l["position"][0].get<double>(), l["position"][1].get<double>(),
+                                  l["position"][2].get<double>());
+          const Eigen::Vector3d d = R * p + t - it->second;
+          rows.push_back({Escape(it->first), Num(d.norm()), Num(d.x()), Num(d.y()), Num(d.z())});
+        }
+        page.Table(rows, "against the true landmarks (frame " + std::to_string(first) +
+                             ", in the true world through the rig alignment), mm");
+      } else if (rot.is_array()) {
+        page.Para("landmark errors not shown: tracked frame 0 (synchronized " +
+                  std::to_string(first) + ") is not the true sequence's frame 0 (" +
+                  std::to_string(offset) + ")");
+      }
+    }
+    page.AllFigures(*lr, "landmarks/report.json");
+  } else {
+    page.Missing("landmarks/report.json", "facecap landmarks");
+  }
+
+  // Selection.
+  page.Heading("select", "Feature points");
+  if (const auto sel = ReadJson(session + "/select/report.json")) {
+    std::vector<std::pair<std::string, std::string>> keys;
+    for (const auto& [k, v] : sel->items()) {
+      if (!v.is_object() && !v.is_array()) keys.push_back({k, k});
+    }
+    page.Figures(*sel, keys, "selection");
+    for (const auto& [k, v] : sel->items()) {
+      if (v.is_object()) {
+        std::vector<std::pair<std::string, std::string>> sub;
+        for (const auto& [k2, v2] : v.items()) {
+          if (!v2.is_object() && !v2.is_array()) sub.push_back({k + "." + k2, k2});
+        }
+        page.Figures(*sel, sub, k);
+      }
+    }
+    for (const char* list : {"segments", "roles"}) {
+      if (sel->contains(list)) page.Rows((*sel)[list], {}, list, 25);
+    }
+    if (CopyPicture(session, "select/selection.png", out, "selection.png")) {
+      page.Picture("selection.png", "segments and the selected feature points");
+    }
+    page.AllFigures(*sel, "select/report.json");
+  } else {
+    page.Missing("select/report.json", "facecap select");
+  }
+
+  // The config.
+  page.Heading("config", "Session config");
+  {
+    std::ifstream in(session + "/session.yaml");
+    std::stringstream text;
+    text << in.rdbuf();
+    page.Raw("<details><summary>session.yaml (resolved)</summary><pre>" + Escape(text.str()) +
+             "</pre></details>\n");
+  }
+
+  const std::string html = page.Html("facecap session " + name,
+                                     "generated " + UtcNow() + " from " + session);
+  {
+    std::ofstream f(out.File("index.html"));
+    f << html;
+    if (!f) throw IoError("cannot write " + out.File("index.html"));
+  }
+  out.Commit();
+  ReportSummary s;
+  s.index_html = session + "/report/index.html";
+  s.images = page.images();
+  s.tables = page.tables();
+  return s;
+}
+
+}  // namespace facecap
