@@ -275,6 +275,8 @@ std::vector<KeyEntry> MakeTable() {
                   "weight of the flow from the reference frame in the blend"),
       FACECAP_NUM(double, reconstruct, tracking.anchor_agreement_px, 0, 1e4,
                   "largest disagreement at which the anchor flow is used, px"),
+      FACECAP_NUM(double, reconstruct, tracking.reanchor_margin, -1, 2,
+                  "beyond it, the anchor alone where it matches frame 0 better by this (-1 off)"),
       FACECAP_NUM(int, reconstruct, tracking.triangulation.min_views, 2, 64,
                   "tracking targets: views needed"),
       FACECAP_NUM(double, reconstruct, tracking.triangulation.max_residual_px, 0, 1e4,

@@ -225,6 +225,7 @@ nlohmann::json ResultJson(const ReconstructResult& r, const SessionConfig& sessi
                            {"visible_fraction", q.visible_fraction},
                            {"smoothness_only_fraction", q.smoothness_only_fraction},
                            {"anchored_fraction", q.anchored_fraction},
+                           {"reanchored_fraction", q.reanchored_fraction},
                            {"rejected_views", q.rejected_views},
                            {"outlier_fraction", q.outlier_fraction}});
   }

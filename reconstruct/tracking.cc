@@ -325,6 +325,32 @@ Eigen::Vector2d CheckedFlow(const GreyFrame& from, const cv::Mat& to, const cv::
   return f;
 }
 
+// Zero-mean normalised cross-correlation of the (2 r + 1)^2 patch of `from` around `a` with
+// the patch of `to` around `b` (translation only); NaN where a patch leaves the image or is
+// uniform.
+double PatchCorrelation(const cv::Mat& from, const Eigen::Vector2d& a, const cv::Mat& to,
+                        const Eigen::Vector2d& b, int radius) {
+  double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+  int count = 0;
+  for (int dy = -radius; dy <= radius; ++dy) {
+    for (int dx = -radius; dx <= radius; ++dx) {
+      const double p = SampleGrey(from, a.x() + dx, a.y() + dy);
+      const double q = SampleGrey(to, b.x() + dx, b.y() + dy);
+      if (!std::isfinite(p) || !std::isfinite(q)) return kNaN;
+      sa += p;
+      sb += q;
+      saa += p * p;
+      sbb += q * q;
+      sab += p * q;
+      ++count;
+    }
+  }
+  const double var_a = saa / count - (sa / count) * (sa / count);
+  const double var_b = sbb / count - (sb / count) * (sb / count);
+  if (!(var_a > 0 && var_b > 0)) return kNaN;
+  return (sab / count - (sa / count) * (sb / count)) / std::sqrt(var_a * var_b);
+}
+
 // The flow a mesh motion implies in a camera: for every pixel where the frame-0 raster sees the
 // mesh, the interpolated displacement of the projections from `from_pixels` to `to_pixels`
 // (zero elsewhere: the backdrop does not move). Region-sized CV_32FC2.
@@ -463,9 +489,14 @@ class SmoothSolver {
   }
 
   // Solves for the positions given per-vertex targets (#V by 3) and weights (#V, 0 = no data),
-  // the previous frame's positions and the smoothness reference.
+  // the previous frame's positions and the smoothness reference. With `start` (#V by 3, a nearby
+  // solution) and a factorisation from an earlier solve, by conjugate gradients preconditioned
+  // with that factorisation, from `start`, to a relative residual of kTolerance per coordinate;
+  // where that takes more than kMaxIterations, or without them, the system is factorised afresh
+  // and solved directly.
   PositionsD Solve(const PositionsD& targets, const Eigen::VectorXd& weights,
-                   const PositionsD& previous, const PositionsD& smoothness_reference) {
+                   const PositionsD& previous, const PositionsD& smoothness_reference,
+                   const PositionsD* start = nullptr) {
     const int n = static_cast<int>(areas_.size());
     Eigen::VectorXd diagonal(n);
     Eigen::MatrixXd rhs = smoothness_ * Eigen::MatrixXd(smoothness_reference);
@@ -481,23 +512,87 @@ class SmoothSolver {
     for (int v = 0; v < n; ++v) d.insert(v, v) = diagonal[v];
     Eigen::SparseMatrix<double> system = smoothness_ + d;
     system.makeCompressed();
+    const bool same_pattern = SamePattern(system);
+    if (start != nullptr && factorised_ && same_pattern) {
+      Eigen::MatrixXd x(*start);
+      int iterations = 0;
+      const bool converged = ConjugateGradients(system, rhs, &x, &iterations);
+      ++work_.iterative_solves;
+      work_.iterations += iterations;
+      if (converged) return PositionsD(x);
+    }
     // The pattern is the same every frame: its analysis (the fill-reducing ordering and the
     // elimination tree) is done once and only the numeric factorisation repeats.
-    if (!SamePattern(system)) {
+    if (!same_pattern) {
       cholesky_.analyzePattern(system);
       pattern_outer_.assign(system.outerIndexPtr(), system.outerIndexPtr() + n + 1);
       pattern_inner_.assign(system.innerIndexPtr(), system.innerIndexPtr() + system.nonZeros());
     }
     cholesky_.factorize(system);
+    ++work_.factorisations;
     if (cholesky_.info() != Eigen::Success) {
+      factorised_ = false;
       throw InvalidInput(
           "tracking: the smoothness system could not be factorised; increase temporal_weight");
     }
-    const Eigen::MatrixXd x = cholesky_.solve(rhs);
-    return PositionsD(x);
+    factorised_ = true;
+    return PositionsD(ApplyFactor(rhs));
   }
 
+  // The work since the last call.
+  TrackingWork TakeWork() {
+    const TrackingWork work = work_;
+    work_ = TrackingWork();
+    return work;
+  }
+
+  // Relative residual |A x - b| / |b| at which conjugate gradients stop, and their iteration cap.
+  static constexpr double kTolerance = 1e-10;
+  static constexpr int kMaxIterations = 20;
+
  private:
+  // The last factorisation's solution for the columns of b.
+  Eigen::MatrixXd ApplyFactor(const Eigen::MatrixXd& b) {
+    Eigen::MatrixXd x(b.rows(), b.cols());
+    tbb::parallel_for(0, static_cast<int>(b.cols()),
+                      [&](int k) { x.col(k) = cholesky_.solve(b.col(k)); });
+    return x;
+  }
+
+  // Preconditioned conjugate gradients on the three coordinates at once (each its own
+  // iteration), the last factorisation as the preconditioner; false when kMaxIterations do not
+  // bring every coordinate's residual to kTolerance times its right-hand side.
+  bool ConjugateGradients(const Eigen::SparseMatrix<double>& a, const Eigen::MatrixXd& b,
+                          Eigen::MatrixXd* x, int* iterations) {
+    const Eigen::ArrayXd limit = kTolerance * b.colwise().norm().transpose().array();
+    Eigen::MatrixXd r = b - a * *x;
+    *iterations = 0;
+    auto converged = [&]() {
+      return (r.colwise().norm().transpose().array() <= limit).all();
+    };
+    if (converged()) return true;
+    Eigen::MatrixXd z = ApplyFactor(r);
+    Eigen::MatrixXd p = z;
+    Eigen::ArrayXd rz = r.cwiseProduct(z).colwise().sum().transpose().array();
+    for (int i = 0; i < kMaxIterations; ++i) {
+      const Eigen::MatrixXd q = a * p;
+      const Eigen::ArrayXd pq = p.cwiseProduct(q).colwise().sum().transpose().array();
+      // A coordinate that has converged keeps its solution (alpha 0).
+      const Eigen::ArrayXd norms = r.colwise().norm().transpose().array();
+      Eigen::ArrayXd alpha = (norms > limit && pq > 0).select(rz / pq, 0.0);
+      *x += p * alpha.matrix().asDiagonal();
+      r -= q * alpha.matrix().asDiagonal();
+      *iterations = i + 1;
+      if (converged()) return true;
+      z = ApplyFactor(r);
+      const Eigen::ArrayXd rz_next = r.cwiseProduct(z).colwise().sum().transpose().array();
+      const Eigen::ArrayXd beta = (rz > 0).select(rz_next / rz, 0.0);
+      p = z + p * beta.matrix().asDiagonal();
+      rz = rz_next;
+    }
+    return false;
+  }
+
   bool SamePattern(const Eigen::SparseMatrix<double>& m) const {
     return !pattern_outer_.empty() &&
            std::equal(pattern_outer_.begin(), pattern_outer_.end(), m.outerIndexPtr()) &&
@@ -515,6 +610,8 @@ class SmoothSolver {
   std::vector<Eigen::Index> pattern_outer_;
   std::vector<Eigen::Index> pattern_inner_;
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> cholesky_;
+  bool factorised_ = false;
+  TrackingWork work_;
 };
 
 // Smoothness weights per triangle: 1, or (membrane_stretch / s)^2 for a triangle whose largest
@@ -630,6 +727,8 @@ void TrackingOptions::Check() const {
           anchor_weight, "must be in [0, 1]");
   Require(std::isfinite(anchor_agreement_px) && anchor_agreement_px > 0, "anchor_agreement_px",
           anchor_agreement_px, "must be positive");
+  Require(std::isfinite(reanchor_margin) && reanchor_margin <= 2, "reanchor_margin",
+          reanchor_margin, "must be at most 2 (negative = off)");
   triangulation.Check();
   Require(std::isfinite(residual_scale_px) && residual_scale_px > 0, "residual_scale_px",
           residual_scale_px, "must be positive");
@@ -868,7 +967,9 @@ TrackingResult TrackMesh(const CameraRig& rig, TrackingFrameSource& frames,
         MembraneWeights(reference, previous, triangles, options.membrane_stretch));
     lap(2);
     // Solves with the targets' weights, then reweights them by their distance from the solution
-    // (Cauchy) and solves again; counts the targets left far from the solution.
+    // (Cauchy) and solves again; counts the targets left far from the solution. The first solve
+    // of a pass factorises (the triangle weights changed); the re-solves change only the diagonal
+    // and run conjugate gradients from the last solution, preconditioned by that factorisation.
     const auto robust_solve = [&](const Targets& targets, int* outliers) {
       PositionsD x = solver.Solve(targets.points, targets.weights, previous, smoothness_reference);
       const double s2 = options.robust_scale_mm * options.robust_scale_mm;
@@ -879,7 +980,8 @@ TrackingResult TrackMesh(const CameraRig& rig, TrackingFrameSource& frames,
           const double r2 = (x.row(v) - targets.points.row(v)).squaredNorm();
           weights[v] = targets.weights[v] * s2 / (s2 + r2);
         }
-        x = solver.Solve(targets.points, weights, previous, smoothness_reference);
+        const PositionsD last = x;
+        x = solver.Solve(targets.points, weights, previous, smoothness_reference, &last);
       }
       *outliers = 0;
       for (int v = 0; v < n; ++v) {
@@ -895,7 +997,7 @@ TrackingResult TrackMesh(const CameraRig& rig, TrackingFrameSource& frames,
     // Pass 2: anchor flow 0 -> t initialised with the flow the prediction implies; observations
     // only where the vertex is visible at t-1 and in the prediction.
     const PositionsD predicted_normals = VertexNormals(triangles, predicted);
-    std::vector<int> anchored(cameras, 0), observations(cameras, 0);
+    std::vector<int> anchored(cameras, 0), reanchored(cameras, 0), observations(cameras, 0);
     tbb::parallel_for(0, cameras, [&](int c) {
       const Camera& camera = rig.cameras[c];
       ComputeView(camera, predicted, predicted_normals, triangles, options, &predicted_views[c]);
@@ -924,6 +1026,17 @@ TrackingResult TrackMesh(const CameraRig& rig, TrackingFrameSource& frames,
           if (f.allFinite() && (u_anchor - u).norm() <= options.anchor_agreement_px) {
             u = (1.0 - options.anchor_weight) * u + options.anchor_weight * u_anchor;
             ++anchored[c];
+          } else if (f.allFinite() && options.reanchor_margin >= 0 && options.patch_radius_px > 0) {
+            const cv::Mat& grey0 = anchor_frames[c].grey;
+            const double with_anchor = PatchCorrelation(grey0, anchor.pixels[v], current_images[c],
+                                                        u_anchor, options.patch_radius_px);
+            const double with_sequential = PatchCorrelation(
+                grey0, anchor.pixels[v], current_images[c], u, options.patch_radius_px);
+            if (with_anchor >= options.min_correlation &&
+                !(with_sequential > with_anchor - options.reanchor_margin)) {
+              u = u_anchor;
+              ++reanchored[c];
+            }
           }
         }
         observed[c][v] = u;
@@ -958,13 +1071,16 @@ TrackingResult TrackMesh(const CameraRig& rig, TrackingFrameSource& frames,
     quality.visible_fraction = double(seen_enough) / n;
     quality.smoothness_only_fraction =
         seen_enough > 0 ? double(seen_without_data) / seen_enough : 0.0;
-    int anchored_total = 0, observation_total = 0;
+    int anchored_total = 0, reanchored_total = 0, observation_total = 0;
     for (int c = 0; c < cameras; ++c) {
       anchored_total += anchored[c];
+      reanchored_total += reanchored[c];
       observation_total += observations[c];
     }
     quality.anchored_fraction =
         observation_total > 0 ? double(anchored_total) / observation_total : 0.0;
+    quality.reanchored_fraction =
+        observation_total > 0 ? double(reanchored_total) / observation_total : 0.0;
     quality.rejected_views = second.rejected_views;
     quality.outlier_fraction = second.with_data > 0 ? double(outliers) / second.with_data : 0.0;
     result.quality.push_back(quality);
@@ -979,10 +1095,20 @@ TrackingResult TrackMesh(const CameraRig& rig, TrackingFrameSource& frames,
       previous_frames[c] = MakeGreyFrame(std::move(current_images[c]));
     });
     lap(4);
+    TrackingFrameTiming timing;
+    timing.frame = t;
+    timing.flow_seconds = seconds[0];
+    timing.triangulation_seconds = seconds[1];
+    timing.smoothness_seconds = seconds[2];
+    timing.solve_seconds = seconds[3];
+    timing.views_seconds = seconds[4];
+    timing.work = solver.TakeWork();
+    result.timing.push_back(timing);
     LogVerbose(
         "tracking frame " + std::to_string(t) + ": coverage " + FormatNumber(quality.coverage) +
         ", residual " + FormatNumber(quality.mean_residual_px) + " px, anchored " +
-        FormatNumber(quality.anchored_fraction) + "; seconds: flow " + FormatNumber(seconds[0]) +
+        FormatNumber(quality.anchored_fraction) + ", re-anchored " +
+        FormatNumber(quality.reanchored_fraction) + "; seconds: flow " + FormatNumber(seconds[0]) +
         ", triangulation " + FormatNumber(seconds[1]) + ", smoothness " + FormatNumber(seconds[2]) +
         ", solve " + FormatNumber(seconds[3]) + ", views " + FormatNumber(seconds[4]));
     progress.Advance();

@@ -19,6 +19,12 @@
 //      frame 0 (wrinkles, shading of rotated skin, large motion) and fails more often. The blend
 //      is a fixed-gain filter: a drift e carried into frame t shrinks to (1 - anchor_weight) * e,
 //      so drift stays bounded, while the agreement test keeps failures of the anchor out.
+//      Where they disagree, the anchor alone is used when its pixel matches the vertex's frame-0
+//      patch clearly better than the sequential pixel does (reanchor_margin): a vertex the
+//      sequential flow has lost comes back once its skin looks like frame 0 again. On the
+//      default session the lips' rim, dragged up to 14 mm by the shout (0.75 mm RMS over the
+//      face), came back within 20 frames (0.30 mm RMS at the last frame); without it, it never
+//      did (0.74 mm at the last frame).
 //      Every flow vector must also pass a patch test (texture in every direction; the patch,
 //      warped by the flow, correlates with the other image);
 //   5. triangulation of every vertex seen by >= min_views cameras: linear (DLT, on undistorted
@@ -35,9 +41,15 @@
 //      triangle's part scaled down where the triangle stretches like a membrane) and x_s the
 //      previous frame's positions (smooth motion; or the reference's: smooth displacement). The
 //      sparsity pattern never changes, so the sparse Cholesky factorisation (Eigen's
-//      SimplicialLDLT) analyses it once (fill-reducing ordering, elimination tree) and only the
-//      numeric factorisation is repeated per solve: the data weights on the diagonal change every
-//      frame.
+//      SimplicialLDLT) analyses it once (fill-reducing ordering, elimination tree); the numeric
+//      factorisation is repeated for the first solve of each pass (the data weights on the
+//      diagonal and the membrane weights change). The robust re-solves change only the diagonal,
+//      so they run conjugate gradients preconditioned by that factorisation, started from the
+//      last solution, to a relative residual of 1e-10 (a factorisation afresh if 20 iterations
+//      do not reach it). On the default session: 4.5 iterations per re-solve over the first 10
+//      frames, 6.9 over all 60 (2.1 factorisations per frame instead of six), 1.71 CPU-s per
+//      frame against 1.93; the tracked positions within 0.012 mm of the direct solves' over the
+//      first 10 frames and the drift through performance frame 39 unchanged (0.277-0.397 mm).
 // Vertices without a data term are moved by the smoothness only; the per-frame quality says how
 // many.
 //
@@ -184,6 +196,13 @@ struct TrackingOptions {
   // (pixels) between the two at which the anchor is used.
   double anchor_weight = 0.5;
   double anchor_agreement_px = 1.5;
+  // Re-anchoring: where the two disagree by more, the anchor alone is used when it matches the
+  // vertex's frame-0 patch clearly better than the sequential pixel does (zero-mean normalised
+  // cross-correlation of the (2 r + 1)^2 patches, translation only, higher by at least this
+  // margin; the anchor has passed the patch test too). Without it a vertex the sequential flow
+  // has lost (the lips' rim after a shout) can never come back: the agreement test keeps out
+  // the very anchor observations that would correct it. Negative = off.
+  double reanchor_margin = 0.1;
 
   TriangulationOptions triangulation;
   // Confidence weight of a target: views_used / min_views * s^2 / (s^2 + rms^2), with s this
@@ -248,6 +267,9 @@ struct TrackingFrameQuality {
   // Of the observations (vertex, camera) used, the fraction where the anchor flow agreed with the
   // sequential flow and was blended in.
   double anchored_fraction = 0.0;
+  // Of the observations used, the fraction re-anchored: the anchor alone, against a sequential
+  // flow it disagreed with (reanchor_margin).
+  double reanchored_fraction = 0.0;
   // Views dropped by the residual test, over all vertices.
   int rejected_views = 0;
   // Fraction of the targets farther than robust_scale_mm from the final solution (down-weighted
@@ -255,11 +277,32 @@ struct TrackingFrameQuality {
   double outlier_fraction = 0.0;
 };
 
+// The work of one tracked frame's sparse solves; it depends on the input only.
+struct TrackingWork {
+  int factorisations = 0;    // numeric sparse Cholesky factorisations
+  int iterative_solves = 0;  // solves by preconditioned conjugate gradients
+  int iterations = 0;        // their iterations (per solve, the most of the three coordinates)
+};
+
+// Where one tracked frame's time went (wall seconds, for benchmarks: nothing else in the result
+// depends on them).
+struct TrackingFrameTiming {
+  int frame = 0;
+  double flow_seconds = 0.0;  // both flows per camera, their patch tests, the predicted flow
+  double triangulation_seconds = 0.0;
+  double smoothness_seconds = 0.0;  // membrane weights and the smoothness operator, both passes
+  double solve_seconds = 0.0;       // the sparse solves of both passes
+  double views_seconds = 0.0;       // visibility of the solved frame, gradients of its images
+  TrackingWork work;
+};
+
 struct TrackingResult {
   // The reference's topology; frame 0 is the reference, frame t the tracked mesh at frame t.
   MeshSequence sequence;
   // One entry per tracked frame (1 .. frames - 1), in order.
   std::vector<TrackingFrameQuality> quality;
+  // Likewise.
+  std::vector<TrackingFrameTiming> timing;
 };
 
 // Tracks `reference_mm` (the mesh at frame 0, world frame, mm) through every frame of `frames`.

@@ -95,6 +95,9 @@ TEST(TrackingOptionsTest, CheckNamesTheBadField) {
   options.temporal_weight = 0.0;
   EXPECT_NE(message(options).find("temporal_weight"), std::string::npos);
   options = TrackingOptions();
+  options.reanchor_margin = NAN;
+  EXPECT_NE(message(options).find("reanchor_margin"), std::string::npos);
+  options = TrackingOptions();
   options.min_correlation = 1.5;
   EXPECT_NE(message(options).find("min_correlation"), std::string::npos);
   options = TrackingOptions();
@@ -337,6 +340,7 @@ TEST(TrackMeshTest, TracksTheSyntheticPerformanceWithoutDrift) {
   const TrackingResult result = Track();
   ASSERT_EQ(result.sequence.num_frames(), kFrames);
   ASSERT_EQ(static_cast<int>(result.quality.size()), kFrames - 1);
+  ASSERT_EQ(static_cast<int>(result.timing.size()), kFrames - 1);
   Print("default options", scene, result);
   EXPECT_TRUE(PositionsF(result.sequence.Frame(0)) == PositionsF(scene.truth.Frame(0)));
 
@@ -360,7 +364,21 @@ TEST(TrackMeshTest, TracksTheSyntheticPerformanceWithoutDrift) {
     EXPECT_LT(q.mean_residual_px, 0.1) << "frame " << f;
     EXPECT_LT(q.smoothness_only_fraction, 0.05) << "frame " << f;
     EXPECT_GT(q.anchored_fraction, 0.85) << "frame " << f;
+    // The solves: each pass factorises once; its robust re-solves run conjugate gradients, which
+    // fall back to a factorisation only where they do not converge.
+    const TrackingFrameTiming& timing = result.timing[f - 1];
+    EXPECT_EQ(timing.frame, f);
+    EXPECT_EQ(timing.work.iterative_solves, 2 * TrackingOptions().robust_iterations);
+    EXPECT_GE(timing.work.factorisations, 2) << "frame " << f;
+    EXPECT_LE(timing.work.factorisations, 2 + timing.work.iterative_solves) << "frame " << f;
   }
+  int factorisations = 0, iterations = 0;
+  for (const TrackingFrameTiming& timing : result.timing) {
+    factorisations += timing.work.factorisations;
+    iterations += timing.work.iterations;
+  }
+  std::cout << "solves: " << factorisations << " factorisations, " << iterations
+            << " conjugate-gradient iterations over " << kFrames - 1 << " frames\n";
   // Drift: the last pose (30 % of the peaks) matches an early frame of the ramp up (frame 3);
   // measured 0.079 mm RMS at the end against 0.090 there (sequential flow alone, which drifts:
   // 0.143 against 0.107, see tracking_slow_test). The end is not worse than the way up.
