@@ -6,6 +6,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
+mkdir -p demo
 if [ ! -f demo/session/session.yaml ]; then
   build/facecap synth --config configs/synth/default.yaml --out demo/session
 fi
