@@ -6,6 +6,7 @@ include(GoogleTest)
 add_library(facecap_test_support
   support/metrics.cc
   support/moving_crease.cc
+  support/session_text.cc
   support/temp_dir.cc
 )
 target_include_directories(facecap_test_support PUBLIC ${PROJECT_SOURCE_DIR})

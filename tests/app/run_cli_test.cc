@@ -18,6 +18,7 @@
 
 #include "capture/session.h"
 #include "capture/synth_session.h"
+#include "tests/support/session_text.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {
@@ -47,16 +48,9 @@ SynthOptions Session() {
   return o;
 }
 
-std::string Read(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 // Small stage options (synth wrote the session blocks, with the true rig as calibration.rig).
 void Configure(const std::string& session) {
-  std::string text = Read(session + "/session.yaml");
+  std::string text = testing::ReadText(session + "/session.yaml");
   text +=
       "reconstruct:\n"
       "  check_rig: false\n"
@@ -91,7 +85,7 @@ TEST(RunCommand, ChainResumeConfigAndReport) {
 
   {
     SCOPED_TRACE("a bad config is refused with its line, before any work");
-    const std::string good = Read(s + "/session.yaml");
+    const std::string good = testing::ReadText(s + "/session.yaml");
     std::ofstream(s + "/session.yaml") << good << "  selction: {num_points: 5}\n";
     EXPECT_EQ(Facecap("run " + s, &out), 1) << out;
     EXPECT_NE(out.find("session.yaml:"), std::string::npos) << out;
@@ -120,11 +114,11 @@ TEST(RunCommand, ChainResumeConfigAndReport) {
               std::string::npos)
         << out;
     // The resolved config: every key, and still a session `facecap capture` reads.
-    const std::string yaml = Read(s + "/session.yaml");
+    const std::string yaml = testing::ReadText(s + "/session.yaml");
     EXPECT_NE(yaml.find("    num_points: 60"), std::string::npos);
     EXPECT_NE(yaml.find("min_depth_mm: 350"), std::string::npos);
     EXPECT_NO_THROW(LoadSessionConfig(s));
-    const std::string log = Read(s + "/run.log");
+    const std::string log = testing::ReadText(s + "/run.log");
     EXPECT_NE(log.find("==== facecap run"), std::string::npos);
     EXPECT_NE(log.find("reconstruct: done in"), std::string::npos) << log;
   }
@@ -139,7 +133,7 @@ TEST(RunCommand, ChainResumeConfigAndReport) {
   }
   {
     SCOPED_TRACE("a changed select option reruns select and the report");
-    std::string yaml = Read(s + "/session.yaml");
+    std::string yaml = testing::ReadText(s + "/session.yaml");
     const size_t at = yaml.find("    num_points: 60");
     ASSERT_NE(at, std::string::npos);
     yaml.replace(at, 18, "    num_points: 70");
@@ -177,7 +171,7 @@ TEST(RunCommand, ChainResumeConfigAndReport) {
   }
   {
     SCOPED_TRACE("the report renders in headless Chromium with no missing image");
-    const std::string html = Read(s + "/report/index.html");
+    const std::string html = testing::ReadText(s + "/report/index.html");
     EXPECT_NE(html.find("<img src=\"geometry_error.png\""), std::string::npos);
     EXPECT_EQ(html.find("http://"), std::string::npos);  // offline: nothing from elsewhere
     EXPECT_EQ(html.find("https://"), std::string::npos);
@@ -193,7 +187,7 @@ TEST(RunCommand, ChainResumeConfigAndReport) {
         "--disable-sync --user-data-dir=" + profile + " --dump-dom file://" +
         fs::absolute(s).string() + "/report/index.html > " + dom + " 2>/dev/null";
     ASSERT_EQ(std::system(command.c_str()), 0) << command;
-    const std::string rendered = Read(dom);
+    const std::string rendered = testing::ReadText(dom);
     std::smatch m;
     ASSERT_TRUE(std::regex_search(rendered, m,
                                   std::regex("data-images=\"([0-9]+)\" data-broken-images=\"([0-9]+)\"")))

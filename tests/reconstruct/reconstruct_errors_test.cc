@@ -10,7 +10,6 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
-#include <sstream>
 #include <string>
 
 #include "capture/camera_rig.h"
@@ -19,6 +18,7 @@
 #include "capture/video.h"
 #include "core/error.h"
 #include "reconstruct/reconstruct_stage.h"
+#include "tests/support/session_text.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {
@@ -43,25 +43,6 @@ SynthOptions Session() {
   o.max_offset_frames = 2;
   o.seed = 7;
   return o;
-}
-
-std::string ReadText(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
-// session.yaml with the true rig given instead of the board.
-std::string WithTrueRig(const std::string& yaml) {
-  std::stringstream in(yaml), out;
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.rfind("  board:", 0) == 0) line = "  rig: ground_truth/rig.yaml";
-    if (line.find("calibration_video:") != std::string::npos) continue;
-    out << line << "\n";
-  }
-  return out.str();
 }
 
 // Rewrites `path` (same size, rate and frame count) as a featureless scene: every frame becomes
@@ -112,8 +93,8 @@ TEST(ReconstructErrors, NoOverlapNoFaceNoBoard) {
   testing::TempDir dir;
   const std::string session = dir.File("s");
   RunSynthSession(Session(), session);
-  const std::string with_board = ReadText(session + "/session.yaml");
-  std::ofstream(session + "/session.yaml") << WithTrueRig(with_board);
+  const std::string with_board = testing::ReadText(session + "/session.yaml");
+  std::ofstream(session + "/session.yaml") << testing::WithTrueRig(with_board);
   RunCaptureStage(session);
   const CameraRig rig = ReadRigYaml(session + "/capture/rig.yaml");
   ReconstructOptions options;

@@ -23,6 +23,7 @@
 #include "core/mesh_io.h"
 #include "core/sequence.h"
 #include "reconstruct/register.h"
+#include "tests/support/session_text.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {
@@ -50,20 +51,6 @@ SynthOptions Session() {
   o.max_offset_frames = 2;
   o.seed = 5;
   return o;
-}
-
-// Replaces the session's calibration with the true rig.
-void UseTrueRig(const std::string& session) {
-  std::ifstream in(session + "/session.yaml");
-  std::stringstream text;
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.rfind("  board:", 0) == 0) line = "  rig: ground_truth/rig.yaml";
-    if (line.find("calibration_video:") != std::string::npos) continue;
-    text << line << "\n";
-  }
-  in.close();
-  std::ofstream(session + "/session.yaml") << text.str();
 }
 
 double Rms(const std::vector<double>& v) {
@@ -212,7 +199,7 @@ TEST(ReconstructStage, EndToEndOnASyntheticSession) {
   testing::TempDir dir;
   const std::string session = dir.File("s");
   RunSynthSession(Session(), session);
-  UseTrueRig(session);
+  testing::UseTrueRig(session);
   RunCaptureStage(session);
   ReconstructOptions options;
   options.cleanup.target_vertices = 8000;
