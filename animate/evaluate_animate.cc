@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -36,6 +38,7 @@ bool IsFacecapStrategy(const std::string& s) { return s == "paper-area" || s == 
 void AnimateEvaluationOptions::Check() const {
   animate.Check();
   rbf.Check();
+  cut.Check();
   deim.Check();
   analysis.Check();
   range_of_motion.Check();
@@ -136,6 +139,29 @@ RegionErrors Measure(const TestSet& test, const std::vector<PositionsD>& inputs,
   return result;
 }
 
+// Coverage (geodesic distance to the nearest point along `graph`) and separation of a layout.
+void LayoutStats(const VertexAdjacency& graph, const PositionsD& neutral,
+                 const std::vector<int>& points, double mm_per_unit, AnimateEvaluationRow* row) {
+  const std::vector<double> d = GeodesicDistances(graph, neutral, points);
+  double sum = 0, worst = 0;
+  int count = 0;
+  for (const double x : d) {
+    if (!std::isfinite(x)) continue;
+    sum += x, worst = std::max(worst, x), ++count;
+  }
+  row->coverage_mean_mm = count > 0 ? sum / count * mm_per_unit : 0.0;
+  row->coverage_max_mm = worst * mm_per_unit;
+  std::vector<double> nearest(points.size(), std::numeric_limits<double>::infinity());
+  tbb::parallel_for(size_t(0), points.size(), [&](size_t i) {
+    for (size_t j = 0; j < points.size(); ++j) {
+      if (j != i) {
+        nearest[i] = std::min(nearest[i], (neutral.row(points[i]) - neutral.row(points[j])).norm());
+      }
+    }
+  });
+  row->separation_min_mm = *std::min_element(nearest.begin(), nearest.end()) * mm_per_unit;
+}
+
 std::vector<PositionsD> FeatureRows(const std::vector<PositionsD>& frames,
                                     const std::vector<int>& vertices) {
   std::vector<PositionsD> out(frames.size());
@@ -185,7 +211,8 @@ void AddGoalsAndFindings(AnimateEvaluation* e) {
   auto best = [&](bool facecap, bool trained, double percent) -> const AnimateEvaluationRow* {
     const AnimateEvaluationRow* b = nullptr;
     for (const auto& r : rows) {
-      if (std::abs(r.percent - percent) > 1e-9 || IsFacecapStrategy(r.strategy) != facecap) continue;
+      if (std::abs(r.percent - percent) > 1e-9 || IsFacecapStrategy(r.strategy) != facecap)
+        continue;
       const double v = trained ? r.trained.face.rms_mm : r.rbf.face.rms_mm;
       if (!b || v < (trained ? b->trained.face.rms_mm : b->rbf.face.rms_mm)) b = &r;
     }
@@ -207,9 +234,9 @@ void AddGoalsAndFindings(AnimateEvaluation* e) {
   }
   if (fr && br) {
     const double ratio = fr->rbf.face.rms_mm / br->rbf.face.rms_mm;
-    e->goals.push_back({"training-free " + fr->strategy + " / best baseline (" + br->strategy +
-                            "), N = 2 %",
-                        ratio, 0.8, ratio <= 0.8, "x"});
+    e->goals.push_back(
+        {"training-free " + fr->strategy + " / best baseline (" + br->strategy + "), N = 2 %",
+         ratio, 0.8, ratio <= 0.8, "x"});
   }
   // Plain findings: does the paper's own strategy (area quotas) beat every baseline?
   for (const std::string strategy : {"paper-area", "paper-motion"}) {
@@ -228,6 +255,20 @@ void AddGoalsAndFindings(AnimateEvaluation* e) {
       e->findings.push_back(s.str());
     }
   }
+  // Where the paper's layout loses training-free: the mouth, the points there, the holes.
+  for (const std::string strategy : {"paper-area", "paper-motion"}) {
+    const AnimateEvaluationRow* mine = FindRow(rows, strategy, goal_percent);
+    if (!mine || !br) continue;
+    std::ostringstream s;
+    s << strategy << " at 2 %, training-free near the mouth "
+      << FormatFixed(mine->rbf.mouth.rms_mm, 3) << " mm vs " << br->strategy << " "
+      << FormatFixed(br->rbf.mouth.rms_mm, 3) << ", eyes " << FormatFixed(mine->rbf.eyes.rms_mm, 3)
+      << " vs " << FormatFixed(br->rbf.eyes.rms_mm, 3) << "; points in the mouth region "
+      << mine->points_mouth << " vs " << br->points_mouth << ", eyes " << mine->points_eyes
+      << " vs " << br->points_eyes << "; farthest vertex from a point "
+      << FormatFixed(mine->coverage_max_mm, 1) << " mm vs " << FormatFixed(br->coverage_max_mm, 1);
+    e->findings.push_back(s.str());
+  }
 }
 
 json EvaluationJson(const AnimateEvaluation& e) {
@@ -243,6 +284,7 @@ json EvaluationJson(const AnimateEvaluation& e) {
                   {"eye_radius_mm", e.options.eye_radius_mm},
                   {"mouth", "within the radius of cheilion_left or cheilion_right (neutral)"},
                   {"eyes", "within the radius of any endocanthion / exocanthion (neutral)"}};
+  j["geodesic_cut"] = {{"mouth_edges", e.cut_mouth_edges}, {"eye_edges", e.cut_eye_edges}};
   const auto& o = e.options;
   j["options"] = {{"noise_mm", o.noise_mm},
                   {"seed", o.seed},
@@ -251,7 +293,11 @@ json EvaluationJson(const AnimateEvaluation& e) {
                   {"k", o.animate.k},
                   {"regularization", o.animate.regularization},
                   {"stable_fraction", o.animate.stable_fraction},
+                  {"rbf_kernel", RbfKernelName(o.rbf.kernel)},
                   {"rbf_support", o.rbf.support},
+                  {"cut_mouth", o.cut.mouth},
+                  {"cut_eyes", o.cut.eyes},
+                  {"cut_reach", o.cut.reach},
                   {"rbf_regularization", o.rbf.regularization},
                   {"deim_energy", o.deim.energy},
                   {"training_data", "ground truth (ground_truth/sequence.pc2) + noise"}};
@@ -267,14 +313,26 @@ json EvaluationJson(const AnimateEvaluation& e) {
                          {"compression_trained", r.compression_trained},
                          {"compression_training_free", r.compression_rbf},
                          {"weights_bytes", r.weights_bytes},
-                         {"seconds", {{"select", r.seconds_select},
-                                      {"train", r.seconds_train},
-                                      {"reconstruct", r.seconds_reconstruct}}}});
+                         {"layout",
+                          {{"coverage_mean_mm", r.coverage_mean_mm},
+                           {"coverage_max_mm", r.coverage_max_mm},
+                           {"separation_min_mm", r.separation_min_mm},
+                           {"points_mouth", r.points_mouth},
+                           {"points_eyes", r.points_eyes}}},
+                         {"seconds",
+                          {{"select", r.seconds_select},
+                           {"train", r.seconds_train},
+                           {"reconstruct", r.seconds_reconstruct},
+                           {"rbf_setup", r.seconds_rbf_setup},
+                           {"rbf", r.seconds_rbf}}}});
   }
   j["goals"] = json::array();
   for (const auto& g : e.goals) {
-    j["goals"].push_back({{"name", g.name}, {"value", g.value}, {"limit", g.limit},
-                          {"pass", g.pass}, {"unit", g.detail}});
+    j["goals"].push_back({{"name", g.name},
+                          {"value", g.value},
+                          {"limit", g.limit},
+                          {"pass", g.pass},
+                          {"unit", g.detail}});
   }
   j["findings"] = e.findings;
   j["seconds"] = {{"analysis", e.seconds_analysis}, {"total", e.seconds_total}};
@@ -286,9 +344,11 @@ json EvaluationJson(const AnimateEvaluation& e) {
 Image Plot(const AnimateEvaluation& e) {
   const int panel_w = 560, h = 460, margin_l = 70, margin_b = 60, margin_t = 40, margin_r = 20;
   cv::Mat image(h, 2 * panel_w, CV_8UC3, cv::Scalar(255, 255, 255));
-  const std::map<std::string, cv::Scalar> colours = {
-      {"paper-area", {40, 40, 220}}, {"paper-motion", {30, 140, 250}}, {"fps", {200, 120, 30}},
-      {"random", {120, 120, 120}},   {"deim", {60, 170, 60}}};
+  const std::map<std::string, cv::Scalar> colours = {{"paper-area", {40, 40, 220}},
+                                                     {"paper-motion", {30, 140, 250}},
+                                                     {"fps", {200, 120, 30}},
+                                                     {"random", {120, 120, 120}},
+                                                     {"deim", {60, 170, 60}}};
   double lo = 1e9, hi = 0;
   for (const auto& r : e.rows) {
     for (const double v : {r.trained.face.rms_mm, r.rbf.face.rms_mm}) {
@@ -333,11 +393,11 @@ Image Plot(const AnimateEvaluation& e) {
     cv::putText(image, panel == 0 ? "trained (influence weights)" : "training-free (RBF)",
                 {x0 + 5, y1 - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 0), 1,
                 cv::LINE_AA);
-    cv::putText(image, "N (% of vertices)", {(x0 + x1) / 2 - 60, h - 15},
-                cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    cv::putText(image, "N (% of vertices)", {(x0 + x1) / 2 - 60, h - 15}, cv::FONT_HERSHEY_SIMPLEX,
+                0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
     if (panel == 0) {
-      cv::putText(image, "RMS mm", {5, y1 - 26}, cv::FONT_HERSHEY_SIMPLEX, 0.5,
-                  cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+      cv::putText(image, "RMS mm", {5, y1 - 26}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0),
+                  1, cv::LINE_AA);
     }
     int legend = 0;
     for (const auto& strategy : e.options.strategies) {
@@ -384,10 +444,11 @@ AnimateEvaluation EvaluateAnimate(const std::string& session_in,
   std::string session = session_in;
   while (session.size() > 1 && session.back() == '/') session.pop_back();
   const std::string gt = session + "/ground_truth";
-  for (const std::string f : {"/sequence.ply", "/sequence.pc2", "/heldout/sequence.pc2",
-                              "/landmarks.json"}) {
+  for (const std::string f :
+       {"/sequence.ply", "/sequence.pc2", "/heldout/sequence.pc2", "/landmarks.json"}) {
     if (!FileExists(gt + f)) {
-      throw IoError(gt + f + " is missing: evaluate animate needs a synthetic session's ground "
+      throw IoError(gt + f +
+                    " is missing: evaluate animate needs a synthetic session's ground "
                     "truth with a held-out performance (facecap synth, heldout_frames > 0)");
     }
   }
@@ -419,8 +480,8 @@ AnimateEvaluation EvaluateAnimate(const std::string& session_in,
       if (!l) throw InvalidInput(gt + "/landmarks.json has no " + name + " (the mouth region)");
       mouth.push_back(neutral.row(l->vertex).transpose());
     }
-    for (const char* name : {"endocanthion_left", "endocanthion_right", "exocanthion_left",
-                             "exocanthion_right"}) {
+    for (const char* name :
+         {"endocanthion_left", "endocanthion_right", "exocanthion_left", "exocanthion_right"}) {
       const Landmark* l = landmarks.Find(name);
       if (!l) throw InvalidInput(gt + "/landmarks.json has no " + name + " (the eye region)");
       eyes.push_back(neutral.row(l->vertex).transpose());
@@ -439,12 +500,18 @@ AnimateEvaluation EvaluateAnimate(const std::string& session_in,
   }
   e.mouth_vertices = static_cast<int>(regions.members[1].size());
   e.eye_vertices = static_cast<int>(regions.members[2].size());
+  // The geodesic graph of the weights and the training-free interpolant: the neutral's edges
+  // without those across the closed mouth and eyes.
+  const GeodesicCut cut = FindMouthAndEyeCut(topology, neutral, landmarks, options.cut);
+  const VertexAdjacency graph = CutAdjacency(BuildAdjacency(topology), cut);
+  e.cut_mouth_edges = cut.mouth_edges;
+  e.cut_eye_edges = cut.eye_edges;
 
   // Training / test split of the range of motion; noise on the training frames.
   std::vector<PositionsD> training, rom_test;
   for (int f = 0; f < rom.num_frames(); ++f) {
-    const bool test = options.rom_test_every > 0 && f % options.rom_test_every ==
-                                                        options.rom_test_every - 1;
+    const bool test =
+        options.rom_test_every > 0 && f % options.rom_test_every == options.rom_test_every - 1;
     (test ? rom_test : training).push_back(rom.Frame(f).cast<double>());
   }
   std::vector<PositionsD> clean_training = training;
@@ -462,7 +529,8 @@ AnimateEvaluation EvaluateAnimate(const std::string& session_in,
 
   // Selection's analysis, once: on what a capture would give (noisy unless asked otherwise).
   Stopwatch watch;
-  const std::vector<PositionsD>& select_frames = options.noisy_selection ? training : clean_training;
+  const std::vector<PositionsD>& select_frames =
+      options.noisy_selection ? training : clean_training;
   MeshSequence select_sequence(topology);
   select_sequence.Clear();
   for (const auto& f : select_frames) select_sequence.AddFrame(f.cast<float>());
@@ -500,6 +568,7 @@ AnimateEvaluation EvaluateAnimate(const std::string& session_in,
   e.seconds_analysis = watch.Seconds();
 
   const int64_t full_bytes = static_cast<int64_t>(e.heldout_frames) * num_vertices * 12;
+  std::unique_ptr<DeimPivots> deim_pivots;  // the PCA and QR of the training frames, for every N
   for (const double percent : options.percents) {
     const int n = std::max(static_cast<int>(fixed.size()),
                            static_cast<int>(std::lround(percent / 100.0 * num_vertices)));
@@ -510,7 +579,11 @@ AnimateEvaluation EvaluateAnimate(const std::string& session_in,
       watch = Stopwatch();
       std::vector<int> points;
       if (strategy == "deim") {
-        points = SelectDeimPoints(select_mesh, select_frames, fixed, n, options.deim).vertices;
+        if (!deim_pivots) {
+          deim_pivots =
+              std::make_unique<DeimPivots>(ComputeDeimPivots(select_frames, options.deim));
+        }
+        points = SelectDeimPoints(*deim_pivots, adjacency, select_frame0, fixed, n).vertices;
       } else {
         SelectionOptions so;
         so.num_points = n;
@@ -520,10 +593,9 @@ AnimateEvaluation EvaluateAnimate(const std::string& session_in,
                                              : SelectionStrategy::kPaper;
         so.quota = strategy == "paper-motion" ? QuotaMode::kMotion : QuotaMode::kArea;
         so.Check(num_vertices, static_cast<int>(characteristic.size()));
-        const Selection selection =
-            SelectFeaturePoints(adjacency, select_frame0, vertex_areas, segments, characteristic,
-                                strategy == "paper-motion" ? motion_weights : std::vector<double>(),
-                                so);
+        const Selection selection = SelectFeaturePoints(
+            adjacency, select_frame0, vertex_areas, segments, characteristic,
+            strategy == "paper-motion" ? motion_weights : std::vector<double>(), so);
         for (const auto& p : selection.points) points.push_back(p.vertex);
       }
       row.points = static_cast<int>(points.size());
@@ -531,20 +603,35 @@ AnimateEvaluation EvaluateAnimate(const std::string& session_in,
 
       watch = Stopwatch();
       const InfluenceWeights weights =
-          TrainInfluenceWeights(topology, training, points, options.animate);
+          TrainInfluenceWeights(topology, training, points, options.animate, graph);
       row.seconds_train = watch.Seconds();
       row.weights_bytes = weights.StoredBytes();
 
       watch = Stopwatch();
       const auto trained = [&](const PositionsD& q) { return ReconstructFrame(weights, q); };
       row.trained = Measure(speech_test, FeatureRows(speech_test.truth, points), regions, trained);
-      row.trained_rom = Measure(rom_test_set, FeatureRows(rom_test_set.truth, points), regions,
-                                trained);
-      const RbfInterpolator rbf(topology, neutral, points, options.rbf);
-      const auto free = [&](const PositionsD& q) { return rbf.ReconstructFrame(q); };
-      row.rbf = Measure(speech_test, FeatureRows(speech_test.truth, points), regions, free);
-      row.rbf_rom = Measure(rom_test_set, FeatureRows(rom_test_set.truth, points), regions, free);
+      row.trained_rom =
+          Measure(rom_test_set, FeatureRows(rom_test_set.truth, points), regions, trained);
       row.seconds_reconstruct = watch.Seconds();
+      watch = Stopwatch();
+      const RbfInterpolator rbf(topology, neutral, points, options.rbf, graph);
+      row.seconds_rbf_setup = watch.Seconds();
+      watch = Stopwatch();
+      // Every frame at once (the biharmonic solve shares passes over its factor between frames).
+      const auto done = [](const PositionsD& x) { return x; };
+      row.rbf = Measure(speech_test, rbf.ReconstructFrames(FeatureRows(speech_test.truth, points)),
+                        regions, done);
+      row.rbf_rom =
+          Measure(rom_test_set, rbf.ReconstructFrames(FeatureRows(rom_test_set.truth, points)),
+                  regions, done);
+      row.seconds_rbf = watch.Seconds();
+      LayoutStats(graph, neutral, points, mm_per_unit, &row);
+      for (const int v : points) {
+        row.points_mouth +=
+            std::binary_search(regions.members[1].begin(), regions.members[1].end(), v);
+        row.points_eyes +=
+            std::binary_search(regions.members[2].begin(), regions.members[2].end(), v);
+      }
 
       const int64_t trajectory_bytes = static_cast<int64_t>(e.heldout_frames) * row.points * 12;
       row.compression_trained = double(full_bytes) / double(trajectory_bytes + row.weights_bytes);
@@ -590,25 +677,31 @@ std::string AnimateEvaluation::ToText() const {
       << " mm of the mouth corners), eyes " << eye_vertices << " (" << options.eye_radius_mm
       << " mm of the eye corners)\n";
   out << "weights         k = " << options.animate.k << ", regularization "
-      << options.animate.regularization << "; RBF support " << options.rbf.support
-      << " x spacing\n\n";
+      << options.animate.regularization << "; training-free " << RbfKernelName(options.rbf.kernel);
+  if (options.rbf.kernel != RbfKernel::kBiharmonic) {
+    out << ", support " << options.rbf.support << " x spacing";
+  }
+  out << "; geodesics "
+      << (cut_mouth_edges + cut_eye_edges > 0
+              ? "cut across the mouth and eyes (" + std::to_string(cut_mouth_edges) + " + " +
+                    std::to_string(cut_eye_edges) + " edges)"
+              : std::string("not cut"))
+      << "\n\n";
   out << "held-out speech take, mm (KG in %); rom = left-out range-of-motion frames\n";
   char line[512];
-  std::snprintf(line, sizeof line,
-                "%-13s %5s %5s | %-28s | %-13s | %-28s | %-13s | %6s\n", "strategy", "N%", "N",
-                "trained RMS p95 max KG", "mouth eyes", "train-free RMS p95 max KG",
-                "mouth eyes", "compr");
+  std::snprintf(line, sizeof line, "%-13s %5s %5s | %-28s | %-13s | %-28s | %-13s | %6s\n",
+                "strategy", "N%", "N", "trained RMS p95 max KG", "mouth eyes",
+                "train-free RMS p95 max KG", "mouth eyes", "compr");
   out << line;
   for (const auto& r : rows) {
-    std::snprintf(line, sizeof line,
-                  "%-13s %5.1f %5d | %6.3f %6.3f %6.3f %6.2f | %6.3f %6.3f | %6.3f %6.3f %6.3f "
-                  "%6.2f | %6.3f %6.3f | %6.1f  rom %.3f / %.3f\n",
-                  r.strategy.c_str(), r.percent, r.points, r.trained.face.rms_mm,
-                  r.trained.face.p95_mm, r.trained.face.max_mm, r.trained.face.kg,
-                  r.trained.mouth.rms_mm, r.trained.eyes.rms_mm, r.rbf.face.rms_mm,
-                  r.rbf.face.p95_mm, r.rbf.face.max_mm, r.rbf.face.kg, r.rbf.mouth.rms_mm,
-                  r.rbf.eyes.rms_mm, r.compression_trained, r.trained_rom.face.rms_mm,
-                  r.rbf_rom.face.rms_mm);
+    std::snprintf(
+        line, sizeof line,
+        "%-13s %5.1f %5d | %6.3f %6.3f %6.3f %6.2f | %6.3f %6.3f | %6.3f %6.3f %6.3f "
+        "%6.2f | %6.3f %6.3f | %6.1f  rom %.3f / %.3f\n",
+        r.strategy.c_str(), r.percent, r.points, r.trained.face.rms_mm, r.trained.face.p95_mm,
+        r.trained.face.max_mm, r.trained.face.kg, r.trained.mouth.rms_mm, r.trained.eyes.rms_mm,
+        r.rbf.face.rms_mm, r.rbf.face.p95_mm, r.rbf.face.max_mm, r.rbf.face.kg, r.rbf.mouth.rms_mm,
+        r.rbf.eyes.rms_mm, r.compression_trained, r.trained_rom.face.rms_mm, r.rbf_rom.face.rms_mm);
     out << line;
   }
   out << "\ngoals (issue 8)\n";

@@ -19,8 +19,11 @@
 //   strategies paper-area, paper-motion (select/, the paper's method with area or motion quotas),
 //              fps, random (select/'s baselines), deim (animate/sensor_placement.h); all keep the
 //              characteristic points; N = percents of the vertex count, including them
-//   training-free  RBF on geodesic distance from the same points; its neutral is the true frame 0
-//              (sequence.ply: a neutral scan, no training frames)
+//   training-free  animate/rbf.h (biharmonic by default) from the same points; its neutral is the
+//              true frame 0 (sequence.ply: a neutral scan, no training frames)
+//   geodesics  the k nearest points of the trained weights and the training-free interpolant follow
+//              the edges of the neutral without those across the closed mouth and eyes
+//              (animate/geodesic_cut.h, from the landmarks) when `cut` asks for it (off by default)
 //   regions    mouth: vertices within mouth_radius_mm (Euclidean, neutral) of either cheilion;
 //              eyes: within eye_radius_mm of any endo- or exocanthion
 //   errors     per vertex and frame, the distance to the truth (mm): RMS, 95th percentile, max;
@@ -35,6 +38,7 @@
 #include <string>
 #include <vector>
 
+#include "animate/geodesic_cut.h"
 #include "animate/influence.h"
 #include "animate/rbf.h"
 #include "animate/sensor_placement.h"
@@ -61,6 +65,13 @@ struct AnimateEvaluationOptions {
   bool noisy_selection = true;
   AnimateOptions animate;
   RbfOptions rbf;
+  // Geodesics (the weights' k nearest points, the training-free interpolant) without the edges
+  // across the closed mouth and eyes (animate/geodesic_cut.h). Off by default: on the default
+  // session's left-out range-of-motion frames at 2 % (docs/animate.md) the cut made fps 0.054 ->
+  // 0.059 mm trained and 0.120 -> 0.174 mm training-free: the synthetic face's mouth and eyes are
+  // spanned by a sheet that the truth stretches as a membrane between the lips (and lids), and
+  // the cut runs through it. The lips' skin itself gains (tests/animate/geodesic_cut_test.cc).
+  GeodesicCutOptions cut{false, false};
   DeimOptions deim;
   SequenceAnalysisOptions analysis;
   RangeOfMotionOptions range_of_motion;
@@ -84,7 +95,14 @@ struct AnimateEvaluationRow {
   RegionErrors rbf_rom;       // training-free, left-out range-of-motion frames
   double compression_trained = 0, compression_rbf = 0;
   int64_t weights_bytes = 0;
+  // The layout: geodesic distance (cut graph, mm) from a vertex to its nearest point, mean and
+  // max over the vertices (holes), and the smallest Euclidean distance between two points (mm).
+  double coverage_mean_mm = 0, coverage_max_mm = 0, separation_min_mm = 0;
+  int points_mouth = 0, points_eyes = 0;  // of the points, in the mouth and eye regions
+  // select: the strategy; train: the weights; reconstruct: trained, every test frame;
+  // rbf_setup: the training-free interpolant's system; rbf: its test frames.
   double seconds_select = 0, seconds_train = 0, seconds_reconstruct = 0;
+  double seconds_rbf_setup = 0, seconds_rbf = 0;
 };
 
 struct AnimateGoal {
@@ -100,6 +118,7 @@ struct AnimateEvaluation {
   int vertices = 0;
   int training_frames = 0, rom_test_frames = 0, heldout_frames = 0;
   int mouth_vertices = 0, eye_vertices = 0;
+  int cut_mouth_edges = 0, cut_eye_edges = 0;  // edges removed from the geodesic graph
   AnimateEvaluationOptions options;
   std::vector<AnimateEvaluationRow> rows;
   std::vector<AnimateGoal> goals;

@@ -167,7 +167,20 @@ InfluenceWeights TrainInfluenceWeights(const Mesh& topology,
                                        const std::vector<PositionsD>& training,
                                        const std::vector<int>& feature_vertices,
                                        const AnimateOptions& options) {
+  return TrainInfluenceWeights(topology, training, feature_vertices, options,
+                               BuildAdjacency(topology));
+}
+
+InfluenceWeights TrainInfluenceWeights(const Mesh& topology,
+                                       const std::vector<PositionsD>& training,
+                                       const std::vector<int>& feature_vertices,
+                                       const AnimateOptions& options,
+                                       const VertexAdjacency& adjacency) {
   options.Check();
+  if (adjacency.num_vertices() != static_cast<int>(topology.n_vertices())) {
+    throw InvalidInput("animate: the graph has " + std::to_string(adjacency.num_vertices()) +
+                       " vertices, the topology " + std::to_string(topology.n_vertices()));
+  }
   const int num_vertices = static_cast<int>(topology.n_vertices());
   CheckFeatureVertices(feature_vertices, num_vertices);
   const int n = static_cast<int>(feature_vertices.size());
@@ -232,7 +245,6 @@ InfluenceWeights TrainInfluenceWeights(const Mesh& topology,
     head_features[f] = Transformed(poses[f], trajectories.frames[f]);
   });
 
-  const VertexAdjacency adjacency = BuildAdjacency(topology);
   const NearbySources nearby = FindNearbySources(adjacency, training[0], feature_vertices, k);
   for (int v = 0; v < num_vertices; ++v) {
     if (static_cast<int>(nearby.of_vertex[v].size()) < k) {

@@ -92,6 +92,13 @@ InfluenceWeights TrainInfluenceWeights(const MeshSequence& training,
 InfluenceWeights TrainInfluenceWeights(const Mesh& topology, const std::vector<PositionsD>& frames,
                                        const std::vector<int>& feature_vertices,
                                        const AnimateOptions& options);
+// The same with the k nearest feature points found along the edges of `graph` (a subgraph of
+// `topology`'s edges with #V vertices, e.g. without the edges across the closed mouth and eyes:
+// animate/geodesic_cut.h). Throws InvalidInput when `graph` has another vertex count.
+InfluenceWeights TrainInfluenceWeights(const Mesh& topology, const std::vector<PositionsD>& frames,
+                                       const std::vector<int>& feature_vertices,
+                                       const AnimateOptions& options,
+                                       const VertexAdjacency& graph);
 
 // Head pose of one frame of feature positions (#points by 3): the rigid transform that maps them
 // onto `rest` (weighted Kabsch with `weights`). Throws InvalidInput on a size mismatch.

@@ -30,6 +30,21 @@ DeimSelection SelectDeimPoints(const Mesh& topology, const std::vector<Positions
                                const std::vector<int>& fixed, int num_points,
                                const DeimOptions& options);
 
+// The N-independent part of SelectDeimPoints, for reuse over several N: the PCA basis of the
+// training frames and its QR pivots. Throws InvalidInput for fewer than 2 frames.
+struct DeimPivots {
+  int modes = 0;                // modes reaching the energy share
+  Eigen::MatrixXd basis_t;      // modes by 3V: U_r^T
+  std::vector<int> pivot_rows;  // the first `modes` column pivots of U_r^T (rows 3v + axis)
+  int num_vertices = 0;
+};
+DeimPivots ComputeDeimPivots(const std::vector<PositionsD>& frames, const DeimOptions& options);
+// SelectDeimPoints from precomputed pivots (the same result): padding along `adjacency` on
+// `positions` (training frame 0). Throws InvalidInput as SelectDeimPoints.
+DeimSelection SelectDeimPoints(const DeimPivots& pivots, const VertexAdjacency& adjacency,
+                               const PositionsD& positions, const std::vector<int>& fixed,
+                               int num_points);
+
 // Adds geodesic farthest points (along edges, on `positions`) to `points` until it holds
 // `num_points`: each new point is the vertex farthest from all points so far.
 void PadWithFarthestPoints(const VertexAdjacency& adjacency, const PositionsD& positions,

@@ -74,11 +74,9 @@ TEST(EvaluateAnimateTest, SmallSessionEndToEnd) {
       for (const char* kind : {"trained", "training_free"}) {
         const double rms = r[kind]["face"]["rms_mm"].get<double>();
         EXPECT_TRUE(std::isfinite(rms) && rms > 0) << r["strategy"] << " " << kind;
-        // Trained stays sane for every layout; the training-free RBF is not bounded here: it is
-        // ill-conditioned on random layouts (docs/animate.md).
-        if (std::string(kind) == "trained") {
-          EXPECT_LT(rms, 1.0) << r["strategy"];
-        }
+        // Both stay sane for every layout (the biharmonic interpolant is well posed on random
+        // layouts too; the first, geodesic Wendland kernel was not: docs/animate.md).
+        EXPECT_LT(rms, 1.0) << r["strategy"] << " " << kind;
         EXPECT_LE(rms, r[kind]["face"]["max_mm"].get<double>());
         EXPECT_GT(r[kind]["face"]["kg"].get<double>(), 0);
       }
@@ -96,6 +94,15 @@ TEST(EvaluateAnimateTest, SmallSessionEndToEnd) {
     ASSERT_EQ(e.rows.size(), 1u);
     // Noise-free training, frames of the same take: the weights do better than the RBF.
     EXPECT_LT(e.rows[0].trained_rom.face.rms_mm, e.rows[0].rbf_rom.face.rms_mm);
+    EXPECT_EQ(e.cut_mouth_edges + e.cut_eye_edges, 0);
+    // With the geodesics cut along the lip and lid lines: edges removed, figures still sane.
+    o.cut.mouth = o.cut.eyes = true;
+    const AnimateEvaluation cut = EvaluateAnimate(s, o);
+    EXPECT_GT(cut.cut_mouth_edges, 0);
+    EXPECT_GT(cut.cut_eye_edges, 0);
+    ASSERT_EQ(cut.rows.size(), 1u);
+    EXPECT_LT(cut.rows[0].rbf.face.rms_mm, 1.0);
+    EXPECT_LT(cut.rows[0].trained.face.rms_mm, 1.0);
   }
   {
     SCOPED_TRACE("bad input: one line, exit 1, nothing written");
