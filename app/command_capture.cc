@@ -5,6 +5,8 @@
 
 #include "app/cli_common.h"
 #include "app/commands.h"
+#include "app/pipeline_stages.h"
+#include "app/stage_options.h"
 #include "capture/capture_stage.h"
 
 namespace facecap {
@@ -12,24 +14,27 @@ namespace facecap {
 int RunCaptureCommand(int argc, char** argv) {
   CLI::App app("Check a session's videos, synchronize the cameras (flash or brightness) and "
                "calibrate the rig from the ChArUco calibration take (or take the given rig.yaml); "
-               "writes SESSION/capture/ (rig.yaml, sync.json, calibration.json, calibration.png).",
+               "writes SESSION/capture/ (rig.yaml, sync.json, calibration.json, calibration.png). " +
+                   StageOptionsHelp("capture"),
                "capture");
   std::string session;
-  CaptureOptions options;
+  StageFlags<CaptureOptions> flags;
   bool quiet = false, verbose = false;
   app.add_option("SESSION", session, "Session folder or its session.yaml")->required();
-  app.add_option("--stride", options.calibration_stride,
-                 "Use every n-th frame of the calibration take")
-      ->capture_default_str();
-  app.add_option("--max-rms-px", options.calibration.max_rms_px,
-                 "Refuse a calibration whose reprojection RMS exceeds this in any camera")
-      ->capture_default_str();
-  app.add_option("--min-views", options.calibration.min_views_per_camera,
-                 "Views of the board every camera needs")
-      ->capture_default_str();
+  flags.Add(app, "--stride", [](CaptureOptions& o) -> auto& { return o.calibration_stride; },
+            "Use every n-th frame of the calibration take");
+  flags.Add(app, "--max-rms-px",
+            [](CaptureOptions& o) -> auto& { return o.calibration.max_rms_px; },
+            "Refuse a calibration whose reprojection RMS exceeds this in any camera");
+  flags.Add(app, "--min-views",
+            [](CaptureOptions& o) -> auto& { return o.calibration.min_views_per_camera; },
+            "Views of the board every camera needs");
   AddLogFlags(app, &quiet, &verbose);
   if (const int code = ParseCommand(app, argc, argv); code >= 0) return code;
   ApplyLogFlags(quiet, verbose);
+  // session.yaml's capture: section (checked as facecap run checks it), then the flags.
+  CaptureOptions options = OpenRunSession(session).config.capture;
+  flags.Apply(&options);
   const CaptureResult result = RunCaptureStage(session, options);
   if (!quiet) std::printf("%s", result.ToText().c_str());
   std::printf("wrote %s/capture/ (rig.yaml, sync.json%s)\n", result.session.folder.c_str(),

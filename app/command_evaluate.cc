@@ -7,6 +7,8 @@
 #include "animate/evaluate_animate.h"
 #include "app/cli_common.h"
 #include "app/commands.h"
+#include "app/pipeline_stages.h"
+#include "app/stage_options.h"
 #include "reconstruct/evaluate_reconstruct.h"
 
 namespace facecap {
@@ -25,22 +27,20 @@ int RunEvaluateCommand(int argc, char** argv) {
       "reconstruct",
       "Calibration, sync, reference-frame geometry and coverage, tracked geometry and drift, "
       "timing of SESSION/capture and SESSION/reconstruct; writes "
-      "SESSION/evaluation/reconstruct/ (evaluation.json, geometry_error.png)");
+      "SESSION/evaluation/reconstruct/ (evaluation.json, geometry_error.png, "
+      "vertex_errors.json). " +
+          StageOptionsHelp("evaluate"));
   reconstruct->fallthrough();  // --quiet / --verbose after the subcommand too
+  using O = ReconstructEvaluationOptions;
   std::string session, out_dir;
-  ReconstructEvaluationOptions options;
+  StageFlags<O> flags;
   reconstruct->add_option("SESSION", session, "Session folder (with ground_truth/)")->required();
   reconstruct->add_option("--out", out_dir,
                           "Output folder (default SESSION/evaluation/reconstruct)");
-  reconstruct
-      ->add_option("--coverage-mm", options.coverage_distance_mm,
-                   "A seen true point is covered within this distance of the reference "
-                   "mesh")
-      ->capture_default_str();
-  reconstruct
-      ->add_option("--colour-limit-mm", options.colour_limit_mm,
-                   "Error at full colour in the picture (0 = the reference's p95)")
-      ->capture_default_str();
+  flags.Add(*reconstruct, "--coverage-mm", [](O& o) -> auto& { return o.coverage_distance_mm; },
+            "A seen true point is covered within this distance of the reference mesh");
+  flags.Add(*reconstruct, "--colour-limit-mm", [](O& o) -> auto& { return o.colour_limit_mm; },
+            "Error at full colour in the picture (0 = the reference's p95)");
 
   CLI::App* animate = app.add_subcommand(
       "animate",
@@ -74,6 +74,15 @@ int RunEvaluateCommand(int argc, char** argv) {
   animate->add_option("--rbf-support", animate_options.rbf.support,
                       "RBF support radius, in mean point spacings")
       ->capture_default_str();
+  std::string rbf_kernel = RbfKernelName(animate_options.rbf.kernel);
+  animate->add_option("--rbf-kernel", rbf_kernel,
+                      "Training-free interpolant: biharmonic, wendland-euclidean, "
+                      "wendland-geodesic")
+      ->capture_default_str();
+  bool cut = false;
+  animate->add_flag("--cut", cut,
+                    "Geodesics do not cross the closed mouth and eyes (cut along the lip and lid "
+                    "lines; default: not cut)");
   animate->add_option("--mouth-radius-mm", animate_options.mouth_radius_mm,
                       "Mouth region: within this of a mouth corner")
       ->capture_default_str();
@@ -87,14 +96,20 @@ int RunEvaluateCommand(int argc, char** argv) {
   if (const int code = ParseCommand(app, argc, argv); code >= 0) return code;
   ApplyLogFlags(quiet, verbose);
   if (reconstruct->parsed()) {
+    // session.yaml's evaluate: section (checked as facecap run checks it), then the flags.
+    O options = OpenRunSession(session).config.evaluate;
+    flags.Apply(&options);
     const ReconstructEvaluation result = RunReconstructEvaluation(session, options, out_dir);
     std::printf("%s", result.ToText().c_str());
     std::string written = out_dir.empty() ? result.session + "/evaluation/reconstruct" : out_dir;
     while (written.size() > 1 && written.back() == '/') written.pop_back();
-    std::printf("wrote %s/ (evaluation.json, geometry_error.png)\n", written.c_str());
+    std::printf("wrote %s/ (evaluation.json, geometry_error.png, vertex_errors.json)\n",
+                written.c_str());
   }
   if (animate->parsed()) {
     animate_options.noisy_selection = !clean_selection;
+    animate_options.rbf.kernel = ParseRbfKernel(rbf_kernel);
+    if (cut) animate_options.cut.mouth = animate_options.cut.eyes = true;
     const AnimateEvaluation result =
         RunAnimateEvaluation(animate_session, animate_options, animate_out);
     std::printf("%s", result.ToText().c_str());

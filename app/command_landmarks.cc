@@ -5,6 +5,8 @@
 
 #include "app/cli_common.h"
 #include "app/commands.h"
+#include "app/pipeline_stages.h"
+#include "app/stage_options.h"
 #include "core/error.h"
 #include "landmarks/landmarks_stage.h"
 
@@ -16,10 +18,12 @@ int RunLandmarksCommand(int argc, char** argv) {
       "corners and the scale. With SESSION: dlib's 68-point model in every camera on a few frames, "
       "triangulated and snapped onto SESSION/reconstruct/sequence.ply/.pc2; writes "
       "SESSION/landmarks/ (landmarks.json, landmarks.png, report.json). With --mesh: from the "
-      "mesh's shape alone (any pose and scale); writes --out.",
+      "mesh's shape alone (any pose and scale); writes --out. With SESSION: " +
+          StageOptionsHelp("landmarks"),
       "landmarks");
-  std::string session, mesh, out, units, population, anthropometry;
-  LandmarksStageOptions options;
+  using O = LandmarksStageOptions;
+  std::string session, mesh, out, units;
+  StageFlags<O> flags;
   double mm_per_unit = 0;
   bool quiet = false, verbose = false;
   app.add_option("SESSION", session, "Session folder (or its session.yaml)");
@@ -29,31 +33,28 @@ int RunLandmarksCommand(int argc, char** argv) {
                  "Unit of the --mesh coordinates when known: mm, cm, m (the width is then "
                  "measured); default: unknown, mm_per_unit from the width");
   app.add_option("--mm-per-unit", mm_per_unit, "Millimetres per mesh unit when known (--mesh)");
-  app.add_option("--population", population,
-                 "Population of configs/anthropometry.yaml for the intercanthal width")
-      ->capture_default_str();
-  app.add_option("--anthropometry", anthropometry, "Another anthropometry.yaml");
-  app.add_option("--frames", options.frames, "Sequence frames used (SESSION)")
-      ->capture_default_str();
-  app.add_option("--upsample", options.detector.upsample,
-                 "Double the images this many times before face detection (small faces)")
-      ->capture_default_str();
-  app.add_option("--max-residual-px", options.multiview.triangulation.max_residual_px,
-                 "Drop the worst view while its reprojection residual exceeds this")
-      ->capture_default_str();
-  app.add_option("--max-deviation-mm", options.multiview.max_frame_deviation_mm,
-                 "Reject a frame's estimate this far from the median over the frames")
-      ->capture_default_str();
-  app.add_option("--max-view-bias-px", options.multiview.max_view_bias_px,
-                 "Leave out a camera whose detections stay this far (median over the frames, and "
-                 "1.5 x the others') from the fused point; 0 = off")
-      ->capture_default_str();
-  app.add_option("--surface-fit", options.multiview.fit_on_surface,
-                 "After snapping, fit the surface point to the detections (true/false)")
-      ->capture_default_str();
-  app.add_option("--max-surface-distance-mm", options.multiview.max_surface_distance_mm,
-                 "Reject a triangulated point this far from the mesh")
-      ->capture_default_str();
+  flags.Add(app, "--population", [](O& o) -> auto& { return o.population; },
+            "Population of configs/anthropometry.yaml for the intercanthal width");
+  flags.Add(app, "--anthropometry", [](O& o) -> auto& { return o.anthropometry_path; },
+            "Another anthropometry.yaml");
+  flags.Add(app, "--frames", [](O& o) -> auto& { return o.frames; },
+            "Sequence frames used (SESSION)");
+  flags.Add(app, "--upsample", [](O& o) -> auto& { return o.detector.upsample; },
+            "Double the images this many times before face detection (small faces)");
+  flags.Add(app, "--max-residual-px",
+            [](O& o) -> auto& { return o.multiview.triangulation.max_residual_px; },
+            "Drop the worst view while its reprojection residual exceeds this");
+  flags.Add(app, "--max-deviation-mm",
+            [](O& o) -> auto& { return o.multiview.max_frame_deviation_mm; },
+            "Reject a frame's estimate this far from the median over the frames");
+  flags.Add(app, "--max-view-bias-px", [](O& o) -> auto& { return o.multiview.max_view_bias_px; },
+            "Leave out a camera whose detections stay this far (median over the frames, and "
+            "1.5 x the others') from the fused point; 0 = off");
+  flags.Add(app, "--surface-fit", [](O& o) -> auto& { return o.multiview.fit_on_surface; },
+            "After snapping, fit the surface point to the detections (true/false)");
+  flags.Add(app, "--max-surface-distance-mm",
+            [](O& o) -> auto& { return o.multiview.max_surface_distance_mm; },
+            "Reject a triangulated point this far from the mesh");
   AddLogFlags(app, &quiet, &verbose);
   if (const int code = ParseCommand(app, argc, argv); code >= 0) return code;
   ApplyLogFlags(quiet, verbose);
@@ -71,8 +72,9 @@ int RunLandmarksCommand(int argc, char** argv) {
     MeshLandmarksJob job;
     job.mesh_path = mesh;
     job.out_path = out;
-    job.population = population;
-    job.anthropometry_path = anthropometry;
+    const O given = flags.Defaults();
+    job.population = given.population;
+    job.anthropometry_path = given.anthropometry_path;
     if (!units.empty()) {
       if (units == "mm")
         job.mm_per_unit = 1.0;
@@ -99,8 +101,9 @@ int RunLandmarksCommand(int argc, char** argv) {
                  "--mesh (a session writes SESSION/landmarks/, in the rig's mm)\n");
     return 2;
   }
-  options.population = population;
-  options.anthropometry_path = anthropometry;
+  // session.yaml's landmarks: section (checked as facecap run checks it), then the flags.
+  O options = OpenRunSession(session).config.landmarks;
+  flags.Apply(&options);
   const LandmarksStageResult result = RunLandmarksStage(session, options);
   if (!quiet) std::printf("%s", result.ToText().c_str());
   std::printf("wrote %s/ (landmarks.json, landmarks.png, report.json)\n", result.out_dir.c_str());

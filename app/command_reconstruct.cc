@@ -5,6 +5,8 @@
 
 #include "app/cli_common.h"
 #include "app/commands.h"
+#include "app/pipeline_stages.h"
+#include "app/stage_options.h"
 #include "core/error.h"
 #include "reconstruct/reconstruct_stage.h"
 
@@ -15,45 +17,49 @@ int RunReconstructCommand(int argc, char** argv) {
                "mesh sequence: COLMAP rig check, dense stereo of the reference frame, COLMAP "
                "fusion and Poisson meshing, cleanup, tracking through every frame. Writes "
                "SESSION/reconstruct/ (reference.ply, sequence.ply + .pc2, reconstruct.json, "
-               "overlay.png, colmap/).",
+               "overlay.png, colmap/). " +
+                   StageOptionsHelp("reconstruct"),
                "reconstruct");
+  using O = ReconstructOptions;
   std::string session;
-  ReconstructOptions options;
+  StageFlags<O> flags;
   bool no_rig_check = false, quiet = false, verbose = false;
   std::string flow = "fine";
   app.add_option("SESSION", session, "Session folder or its session.yaml")->required();
-  app.add_option("--first", options.first_frame,
-                 "First synchronized frame (the reference); -1 = session.yaml's frames.first")
-      ->capture_default_str();
-  app.add_option("--frames", options.frame_count,
-                 "Frames to reconstruct; -1 = session.yaml's frames.count")
-      ->capture_default_str();
-  app.add_option("--vertices", options.cleanup.target_vertices,
-                 "Vertex count of the reference mesh (0 = as Poisson and the trimming leave it)")
-      ->capture_default_str();
-  app.add_flag("--no-rig-check", no_rig_check,
-               "Skip COLMAP's check of the rig against the footage (the depth range then comes "
-               "from --min-depth/--max-depth)");
-  app.add_option("--min-depth", options.stereo.min_depth_mm,
-                 "Nearest depth of the face, mm (without the rig check)")
-      ->capture_default_str();
-  app.add_option("--max-depth", options.stereo.max_depth_mm,
-                 "Farthest depth of the face, mm (without the rig check)")
-      ->capture_default_str();
-  app.add_option("--flow", flow, "Optical flow: fine (full resolution) or medium (faster)")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"fine", "medium"}));
-  app.add_option("--poisson-depth", options.poisson.depth, "Octree depth of Poisson meshing")
-      ->capture_default_str();
-  app.add_option("--colmap", options.rig_check.run.executable, "The COLMAP program")
-      ->capture_default_str();
+  flags.Add(app, "--first", [](O& o) -> auto& { return o.first_frame; },
+            "First synchronized frame (the reference); -1 = session.yaml's frames.first");
+  flags.Add(app, "--frames", [](O& o) -> auto& { return o.frame_count; },
+            "Frames to reconstruct; -1 = session.yaml's frames.count");
+  flags.Add(app, "--vertices", [](O& o) -> auto& { return o.cleanup.target_vertices; },
+            "Vertex count of the reference mesh (0 = as Poisson and the trimming leave it)");
+  flags.OnGiven(app.add_flag("--no-rig-check", no_rig_check,
+                             "Skip COLMAP's check of the rig against the footage (the depth "
+                             "range then comes from --min-depth/--max-depth)"),
+                [](O& o) { o.check_rig = false; });
+  flags.Add(app, "--min-depth", [](O& o) -> auto& { return o.stereo.min_depth_mm; },
+            "Nearest depth of the face, mm (without the rig check)");
+  flags.Add(app, "--max-depth", [](O& o) -> auto& { return o.stereo.max_depth_mm; },
+            "Farthest depth of the face, mm (without the rig check)");
+  CLI::Option* flow_option =
+      app.add_option("--flow", flow, "Optical flow: fine (full resolution) or medium (faster)")
+          ->capture_default_str()
+          ->check(CLI::IsMember({"fine", "medium"}));
+  flags.OnGiven(flow_option, [&flow](O& o) {
+    o.tracking.flow_preset = flow == "medium" ? FlowPreset::kMedium : FlowPreset::kFine;
+  });
+  flags.Add(app, "--poisson-depth", [](O& o) -> auto& { return o.poisson.depth; },
+            "Octree depth of Poisson meshing");
+  flags.Add(app, "--colmap", [](O& o) -> auto& { return o.rig_check.run.executable; },
+            "The COLMAP program");
   AddLogFlags(app, &quiet, &verbose);
   if (const int code = ParseCommand(app, argc, argv); code >= 0) return code;
   ApplyLogFlags(quiet, verbose);
-  options.check_rig = !no_rig_check;
-  options.fusion.run = options.rig_check.run;
-  options.poisson.run = options.rig_check.run;
-  options.tracking.flow_preset = flow == "medium" ? FlowPreset::kMedium : FlowPreset::kFine;
+  // session.yaml's reconstruct: section (checked as facecap run checks it), then the flags.
+  ReconstructOptions options = OpenRunSession(session).config.reconstruct;
+  flags.Apply(&options);
+  // One COLMAP program for every step (as facecap run).
+  options.fusion.run.executable = options.rig_check.run.executable;
+  options.poisson.run.executable = options.rig_check.run.executable;
   const ReconstructResult result = RunReconstructStage(session, options);
   if (!quiet) std::printf("%s", result.ToText().c_str());
   std::printf("wrote %s/ (reference.ply, sequence.ply, sequence.pc2, reconstruct.json, "

@@ -323,6 +323,7 @@ LandmarksStageResult RunLandmarksStage(const std::string& session_dir,
   report["intercanthal_width_mm"] = r.intercanthal_mm;
   report["population"] = r.population;
   report["population_mean_mm"] = r.population_mean_mm;
+  report["population_sd_mm"] = r.population_sd_mm;
   report["first_frame"] = first_frame;
   report["frames"] = frames;
   report["picture_camera"] = r.picture_camera;

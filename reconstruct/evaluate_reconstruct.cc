@@ -141,6 +141,39 @@ RigidTransform AlignRigs(const CameraRig& calibrated, const CameraRig& truth, do
   return truth_from_calibrated;
 }
 
+std::vector<ShowcaseFrame> ShowcaseFrames(const PointCache& cache, int anchor) {
+  const int n = cache.num_samples, v = cache.num_points;
+  if (n < 1 || v < 1) throw InvalidInput("ShowcaseFrames: the point cache has no frames");
+  if (anchor < 0 || anchor >= n) {
+    throw InvalidInput("ShowcaseFrames: anchor frame " + std::to_string(anchor) + " of " +
+                       std::to_string(n));
+  }
+  std::vector<double> motion(n, 0.0);
+  const float* a = cache.xyz.data() + static_cast<size_t>(anchor) * v * 3;
+  for (int f = 0; f < n; ++f) {
+    const float* p = cache.xyz.data() + static_cast<size_t>(f) * v * 3;
+    double sum = 0.0;
+    for (int k = 0; k < 3 * v; ++k) sum += (double(p[k]) - a[k]) * (double(p[k]) - a[k]);
+    motion[f] = std::sqrt(sum / v);
+  }
+  const int largest =
+      static_cast<int>(std::max_element(motion.begin(), motion.end()) - motion.begin());
+  std::vector<ShowcaseFrame> out;
+  auto add = [&](int index, const std::string& role) {
+    for (ShowcaseFrame& f : out) {
+      if (f.index == index) {
+        f.role += ", " + role;
+        return;
+      }
+    }
+    out.push_back({index, role, motion[index]});
+  };
+  add(0, "first");
+  add(largest, "largest motion");
+  add(n - 1, "last");
+  return out;
+}
+
 namespace {
 
 std::string RequireFile(const fs::path& path, const std::string& what) {
@@ -521,6 +554,7 @@ ReconstructEvaluation EvaluateReconstruct(const std::string& session_folder,
   std::vector<double> all_geometry, all_signed;
   all_geometry.reserve(static_cast<size_t>(r.frame_count) * tracked.num_vertices);
   all_signed.reserve(all_geometry.capacity());
+  const std::vector<ShowcaseFrame> showcase = ShowcaseFrames(tracked.cache, anchor);
   Progress progress("evaluate: tracked frames", r.frame_count);
   for (int i = 0; i < r.frame_count; ++i) {
     FrameEvaluation fe;
@@ -534,6 +568,9 @@ ReconstructEvaluation EvaluateReconstruct(const std::string& session_folder,
     fe.geometry = ComputeDistanceStats(d.distance, d.signed_distance);
     all_geometry.insert(all_geometry.end(), d.distance.begin(), d.distance.end());
     all_signed.insert(all_signed.end(), d.signed_distance.begin(), d.signed_distance.end());
+    for (const ShowcaseFrame& f : showcase) {
+      if (f.index == i) r.showcase.push_back({f, d.signed_distance});
+    }
 
     std::vector<double> drift(tracked.num_vertices), footpoint(tracked.num_vertices);
     tbb::parallel_for(0, tracked.num_vertices, [&](int v) {
@@ -556,6 +593,16 @@ ReconstructEvaluation EvaluateReconstruct(const std::string& session_folder,
   progress.Finish();
   r.tracked_geometry = ComputeDistanceStats(all_geometry, all_signed);
   r.last_drift = r.frames.back().drift;
+  // Back in ShowcaseFrames' order (first, largest motion, last).
+  std::vector<ReconstructEvaluation::ShowcaseErrors> ordered;
+  for (const ShowcaseFrame& f : showcase) {
+    for (auto& e : r.showcase) {
+      if (e.frame.index == f.index) ordered.push_back(std::move(e));
+    }
+  }
+  r.showcase = std::move(ordered);
+  r.colour_limit_mm = options.colour_limit_mm > 0 ? options.colour_limit_mm
+                                                  : std::max(0.05, r.reference_geometry.p95_mm);
 
   // Goals.
   auto goal = [&r](const std::string& figure, const std::string& unit, double target,
@@ -736,8 +783,7 @@ nlohmann::json EvaluationJson(const ReconstructEvaluation& r,
 // scale, and a plot of drift and geometry RMS per tracked frame.
 Image EvaluationPicture(const ReconstructEvaluation& r, const Mesh& reference,
                         const ReconstructEvaluationOptions& options) {
-  double limit = options.colour_limit_mm;
-  if (limit <= 0) limit = std::max(0.05, r.reference_geometry.p95_mm);
+  const double limit = r.colour_limit_mm;
   std::vector<Rgb> colours(r.reference_signed_error_mm.size());
   for (size_t v = 0; v < colours.size(); ++v) {
     colours[v] = DivergingColour(r.reference_signed_error_mm[v], limit);
@@ -821,6 +867,36 @@ Image EvaluationPicture(const ReconstructEvaluation& r, const Mesh& reference,
   return picture;
 }
 
+// Per-vertex signed errors, rounded to 0.001 mm (see the header).
+nlohmann::json VertexErrorsJson(const ReconstructEvaluation& r) {
+  auto rounded = [](const std::vector<double>& values) {
+    nlohmann::json a = nlohmann::json::array();
+    for (const double v : values) a.push_back(std::round(v * 1000.0) / 1000.0);
+    return a;
+  };
+  nlohmann::json j;
+  j["units"] =
+      "mm: signed distance of each vertex to the true surface of its frame, along the true "
+      "triangle's normal (+ = outside the skin), measured in the true world";
+  j["colour_limit_mm"] = r.colour_limit_mm;
+  j["reference"] = {{"frame", r.reference_frame},
+                    {"vertices", r.reference_vertices},
+                    {"geometry", StatsJson(r.reference_geometry, true)},
+                    {"signed_error_mm", rounded(r.reference_signed_error_mm)}};
+  j["frames"] = nlohmann::json::array();
+  for (const auto& e : r.showcase) {
+    const FrameEvaluation& fe = r.frames[e.frame.index];
+    j["frames"].push_back({{"index", e.frame.index},
+                           {"frame", fe.frame},
+                           {"truth_frame", fe.truth_frame},
+                           {"role", e.frame.role},
+                           {"motion_rms_mm", e.frame.motion_rms_mm},
+                           {"geometry", StatsJson(fe.geometry, true)},
+                           {"signed_error_mm", rounded(e.signed_error_mm)}});
+  }
+  return j;
+}
+
 }  // namespace
 
 ReconstructEvaluation RunReconstructEvaluation(const std::string& session_folder,
@@ -841,6 +917,7 @@ ReconstructEvaluation RunReconstructEvaluation(const std::string& session_folder
   // Written beside out_dir under a temporary name, renamed over it when complete.
   StagingFolder staging(out.string());
   WriteTextAtomically(staging.File("evaluation.json"), EvaluationJson(r, options).dump(2) + "\n");
+  WriteTextAtomically(staging.File("vertex_errors.json"), VertexErrorsJson(r).dump() + "\n");
   const Mesh reference =
       ReadUncheckedMesh((fs::path(r.session) / "reconstruct" / "reference.ply").string());
   WritePng(staging.File("geometry_error.png"), EvaluationPicture(r, reference, options));

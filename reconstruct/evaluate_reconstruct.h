@@ -70,6 +70,7 @@
 
 #include "capture/camera_rig.h"
 #include "core/rigid.h"
+#include "core/sequence.h"
 
 namespace facecap {
 
@@ -150,6 +151,18 @@ struct GoalCheck {
   bool pass = false;
 };
 
+// The tracked frames a report shows (tracked indices into a PC2 of num_samples frames), in this
+// order and without repeats: "first" (0), "largest motion" (the frame whose vertices lie farthest
+// from tracked frame `anchor`, RMS over the vertices) and "last" (num_samples - 1); a frame that is
+// two of these carries both names ("largest motion, last"). Throws InvalidInput when the cache is
+// empty or `anchor` is not one of its frames.
+struct ShowcaseFrame {
+  int index = 0;             // tracked frame
+  std::string role;          // "first", "largest motion", "last", or two of them
+  double motion_rms_mm = 0;  // RMS distance of its vertices from the anchor frame's
+};
+std::vector<ShowcaseFrame> ShowcaseFrames(const PointCache& cache, int anchor);
+
 struct ReconstructEvaluation {
   std::string session;  // the session folder
   // Calibrated world (camera 0's frame) -> true world, and the RMS residual of the fit, mm.
@@ -179,6 +192,16 @@ struct ReconstructEvaluation {
   double coverage = 0.0;
 
   std::vector<FrameEvaluation> frames;
+  // The per-vertex signed distances (mm, as reference_signed_error_mm) of the ShowcaseFrames
+  // (anchored at the drift anchor), for the report's renders.
+  struct ShowcaseErrors {
+    ShowcaseFrame frame;
+    std::vector<double> signed_error_mm;
+  };
+  std::vector<ShowcaseErrors> showcase;
+  // The error shown at full colour (options.colour_limit_mm, else the reference's p95, at least
+  // 0.05 mm): geometry_error.png's and the report's scale.
+  double colour_limit_mm = 0.0;
   // Over every vertex of every tracked frame.
   DistanceStats tracked_geometry;
   // The drift at the last tracked frame.
@@ -213,6 +236,16 @@ ReconstructEvaluation EvaluateReconstruct(const std::string& session_folder,
 //   evaluation.json       every figure, per camera and per frame, and the goal table
 //   geometry_error.png    the reference mesh coloured by its signed error, a colour scale, and a
 //                         plot of drift RMS per frame
+//   vertex_errors.json    per-vertex signed distances to the true surface, mm (rounded to
+//                         0.001), for the report's renders (app/report_renders.h):
+//                         {"units", "colour_limit_mm",
+//                          "reference": {"frame", "vertices", "geometry": {rms_mm, ...},
+//                                        "signed_error_mm": [...]},
+//                          "frames": [{"index" (tracked), "frame" (synchronized), "truth_frame",
+//                                      "role", "motion_rms_mm", "geometry": {rms_mm, ...},
+//                                      "signed_error_mm": [...]}, ...]}
+//                         (reference: reconstruct/reference.ply's vertices; frames:
+//                         reconstruct/sequence.ply's, the ShowcaseFrames)
 // The folder is written under a temporary name beside it and renamed when complete (replacing
 // an earlier evaluation only then). Throws what EvaluateReconstruct throws, and IoError when the
 // folder cannot be written; nothing is left at out_dir then.

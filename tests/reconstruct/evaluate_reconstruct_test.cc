@@ -287,6 +287,20 @@ void AnOffsetAlongTheNormalsIsGeometryError(const CapturedSession& cs) {
   EXPECT_NEAR(r.last_drift.rms_mm, offset_mm, 0.03);
   EXPECT_LT(r.frames.back().footpoint_drift.rms_mm, 0.05);
   EXPECT_LT(r.frames.front().footpoint_drift.max_mm, 1e-9);  // 0 at the reference by definition
+  // The frames the report renders: the jaw drops until the last frame, which is therefore the
+  // one of largest motion; their per-vertex errors are the offset, outwards.
+  ASSERT_EQ(r.showcase.size(), 2u);
+  EXPECT_EQ(r.showcase[0].frame.index, 0);
+  EXPECT_EQ(r.showcase[0].frame.role, "first");
+  EXPECT_EQ(r.showcase[1].frame.index, r.frame_count - 1);
+  EXPECT_EQ(r.showcase[1].frame.role, "largest motion, last");
+  EXPECT_GT(r.showcase[1].frame.motion_rms_mm, 1.0);
+  for (const auto& e : r.showcase) {
+    ASSERT_EQ(static_cast<int>(e.signed_error_mm.size()), r.tracked_vertices);
+    double sum = 0;
+    for (const double d : e.signed_error_mm) sum += d;
+    EXPECT_NEAR(sum / r.tracked_vertices, offset_mm, 0.02) << e.frame.role;
+  }
   // Coverage within 1 mm: all of it.
   EXPECT_GT(r.coverage, 0.999);
   ::testing::Test::RecordProperty("offset_geometry_rms_mm",
@@ -412,6 +426,24 @@ void WritesTheEvaluationFolderAtomically(const CapturedSession& cs) {
   EXPECT_EQ(j["reference"]["geometry"]["rms_mm"].get<double>(), r.reference_geometry.rms_mm);
   EXPECT_EQ(j["goals"].size(), 6u);
   EXPECT_EQ(j["goals"][5]["result"], "pass");
+  // The per-vertex errors for the report's renders, rounded to 0.001 mm.
+  {
+    std::ifstream vin(out + "/vertex_errors.json");
+    const nlohmann::json v = nlohmann::json::parse(vin);
+    ASSERT_EQ(v["reference"]["signed_error_mm"].size(), r.reference_signed_error_mm.size());
+    for (size_t i = 0; i < r.reference_signed_error_mm.size(); ++i) {
+      ASSERT_NEAR(v["reference"]["signed_error_mm"][i].get<double>(),
+                  r.reference_signed_error_mm[i], 0.0005 + 1e-12);
+    }
+    EXPECT_EQ(v["reference"]["geometry"]["rms_mm"].get<double>(), r.reference_geometry.rms_mm);
+    EXPECT_EQ(v["colour_limit_mm"].get<double>(), r.colour_limit_mm);
+    ASSERT_EQ(v["frames"].size(), r.showcase.size());
+    for (size_t k = 0; k < r.showcase.size(); ++k) {
+      EXPECT_EQ(v["frames"][k]["index"].get<int>(), r.showcase[k].frame.index);
+      EXPECT_EQ(v["frames"][k]["frame"].get<int>(), r.first_frame + r.showcase[k].frame.index);
+      EXPECT_EQ(v["frames"][k]["signed_error_mm"].size(), static_cast<size_t>(r.tracked_vertices));
+    }
+  }
   const Image picture = ReadPng(out + "/geometry_error.png");
   EXPECT_EQ(picture.width, 500);
   EXPECT_GT(picture.height, 400);
