@@ -58,17 +58,6 @@ float Pc2StartFrame(const std::string& path) {
   return std::isfinite(start) ? start : 0.0f;
 }
 
-std::string MarkerLabel(const FeaturePointEntry& p, size_t index, std::set<std::string>* used) {
-  if (p.role == "landmark" && !p.name.empty() && p.name.size() <= 32 && !used->count(p.name)) {
-    used->insert(p.name);
-    return p.name;
-  }
-  char label[32];
-  std::snprintf(label, sizeof(label), "FP%04zu", index + 1);
-  used->insert(label);
-  return label;
-}
-
 }  // namespace
 
 std::vector<std::string> ParseExportFormats(const std::string& text) {
@@ -204,10 +193,9 @@ ExportResult RunExport(const ExportJob& job) {
 
   if (want_c3d) {
     MarkerTrajectories t;
-    std::set<std::string> used;
+    t.labels = FeaturePointLabels(points);
     for (size_t i = 0; i < points.points.size(); ++i) {
       const FeaturePointEntry& p = points.points[i];
-      t.labels.push_back(MarkerLabel(p, i, &used));
       std::string d = "vertex " + std::to_string(p.vertex);
       if (!p.role.empty()) d += ", " + p.role;
       if (p.segment >= 0) d += ", segment " + std::to_string(p.segment);

@@ -1,6 +1,7 @@
 #include "animate/feature_points_file.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -65,6 +66,24 @@ FeaturePointsFile ReadFeaturePoints(const std::string& path) {
     ++index;
   }
   return file;
+}
+
+std::vector<std::string> FeaturePointLabels(const FeaturePointsFile& points) {
+  std::vector<std::string> labels;
+  std::set<std::string> used;
+  for (size_t i = 0; i < points.points.size(); ++i) {
+    const FeaturePointEntry& p = points.points[i];
+    if (p.role == "landmark" && !p.name.empty() && p.name.size() <= 32 && !used.count(p.name)) {
+      used.insert(p.name);
+      labels.push_back(p.name);
+      continue;
+    }
+    char label[32];
+    std::snprintf(label, sizeof(label), "FP%04zu", i + 1);
+    used.insert(label);
+    labels.push_back(label);
+  }
+  return labels;
 }
 
 void CheckFeaturePointsFit(const FeaturePointsFile& points, const MeshSequence& sequence,

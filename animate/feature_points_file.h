@@ -38,6 +38,11 @@ FeaturePointsFile ReadFeaturePoints(const std::string& path);
 // position, the vertex comes within `max_offset` (sequence units) of it in some frame (the
 // selection may have run on a frame range, or the sequence may be a reconstruction of the same
 // topology). Throws TopologyError naming the file, the entry, the sequence and the figures.
+// The marker name of every point, in order, as C3D files carry them (`facecap export` writes
+// them, `facecap animate --trajectories` matches them): a landmark's name when it has one of at
+// most 32 characters that no earlier point took, else FP and the 1-based index (FP0001, ...).
+std::vector<std::string> FeaturePointLabels(const FeaturePointsFile& points);
+
 void CheckFeaturePointsFit(const FeaturePointsFile& points, const MeshSequence& sequence,
                            double max_offset, const std::string& path,
                            const std::string& sequence_name);

@@ -1,0 +1,62 @@
+// `facecap animate SESSION`: influence weights trained on the session's tracked take and the
+// dense sequence from feature-point trajectories (animate/animate_stage.h).
+#include <cstdio>
+
+#include <filesystem>
+
+#include "animate/animate_stage.h"
+#include "app/cli_common.h"
+#include "app/commands.h"
+#include "app/run_config.h"
+#include "app/stage_options.h"
+
+namespace facecap {
+
+int RunAnimateCommand(int argc, char** argv) {
+  CLI::App app(
+      "Train influence weights on the session's tracked take (reconstruct/sequence.ply + .pc2) "
+      "with its feature points (select/feature_points.json) and reconstruct every vertex of every "
+      "frame from feature-point trajectories: the session's own (default), a C3D file's, or "
+      "another capture's of the same topology. Writes SESSION/animate/ (weights.bin, "
+      "animate.json, sequence.ply + .pc2). See docs/animate.md. " +
+          StageOptionsHelp("animate"),
+      "animate");
+  AnimateJob job;
+  StageFlags<AnimateStageOptions> flags;
+  bool quiet = false, verbose = false;
+  app.add_option("SESSION", job.session, "The session folder")->required();
+  auto* c3d = app.add_option("--trajectories", job.trajectories,
+                             "A C3D file whose markers are the feature points (as facecap export "
+                             "names them), mm / cm / m");
+  auto* sequence = app.add_option("--sequence", job.sequence,
+                                  "Another capture of the same face in the tracked topology (a "
+                                  "mesh, folder or glob of meshes)");
+  app.add_option("--pc2", job.cache, "PC2 with the frames of --sequence")->needs(sequence);
+  c3d->excludes(sequence);
+  using O = AnimateStageOptions;
+  flags.Add(app, "--k", [](O& o) -> auto& { return o.k; },
+            "Feature points per vertex (needs 3k + 1 tracked frames)");
+  flags.Add(app, "--regularization", [](O& o) -> auto& { return o.regularization; },
+            "Relative ridge term of the weights");
+  flags.Add(app, "--stable-fraction", [](O& o) -> auto& { return o.stable_fraction; },
+            "Share of the feature points that carry the head pose");
+  flags.Add(app, "--holdout-every", [](O& o) -> auto& { return o.holdout_every; },
+            "Measure the fit on every r-th tracked frame left out of a first training (0 = none)");
+  flags.Add(app, "--max-point-offset-mm", [](O& o) -> auto& { return o.max_point_offset_mm; },
+            "Largest distance of a feature point's recorded position from its vertex");
+  app.add_option("--out", job.out_dir, "Output folder (default SESSION/animate)");
+  AddLogFlags(app, &quiet, &verbose);
+  if (const int code = ParseCommand(app, argc, argv); code >= 0) return code;
+  ApplyLogFlags(quiet, verbose);
+  // session.yaml's animate: section when the session has a config (its stage sections checked
+  // as facecap run checks them; animate needs none of the capture blocks), then the flags.
+  if (std::filesystem::is_regular_file(job.session + "/session.yaml")) {
+    job.options = LoadRunConfig(job.session + "/session.yaml").animate;
+  }
+  flags.Apply(&job.options);
+  const AnimateResult result = RunAnimate(job);
+  std::printf("%s", result.ToText().c_str());
+  return 0;
+}
+
+}  // namespace facecap
