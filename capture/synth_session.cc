@@ -20,6 +20,7 @@
 #include "capture/canonical_face.h"
 #include "capture/expressions.h"
 #include "capture/rig_renderer.h"
+#include "capture/target_face.h"
 #include "core/error.h"
 #include "core/files.h"
 #include "core/geometry.h"
@@ -669,6 +670,13 @@ SynthSummary RunSynthSession(const SynthOptions& options, const std::string& out
     const MeshSequence heldout_sequence = Perform(model, heldout);
     WriteSequencePc2((truth / "heldout" / "sequence.pc2").string(), heldout_sequence);
     WriteJson((truth / "heldout" / "expressions.json").string(), TimelineJson(heldout));
+  }
+  {
+    // A face to retarget onto (capture/target_face.h), not part of the capture itself.
+    fs::create_directories(tmp / "targets");
+    const TargetFace target = MakeTargetFace(canonical, SessionTargetFaceOptions());
+    WriteTargetFace(target, (tmp / "targets" / "face.ply").string(),
+                    (tmp / "targets" / "landmarks.json").string());
   }
   WritePng((truth / "texture.png").string(), albedo);
   WritePng((truth / "cameras.png").string(), CameraMosaic(first_frames, rig));

@@ -32,6 +32,10 @@
 //                                    held-out evaluation (issue 8); absent when heldout_frames = 0
 //   ground_truth/texture.png         the albedo texture
 //   ground_truth/cameras.png         one frame of every camera side by side
+//   targets/face.ply, landmarks.json another face to retarget the performance onto (`facecap
+//                                    retarget`, the run's retarget stage): SessionTargetFace-
+//                                    Options() of capture/target_face.h (other proportions,
+//                                    ~20 k vertices, face frame), its landmarks with vertices
 //   synth.json                       the options used and the time each part took
 // The folder is written under a temporary name beside it and renamed when complete, so an
 // interrupted or failed run leaves nothing at the output path.

@@ -1,0 +1,791 @@
+#include "animate/retarget.h"
+
+#include <tbb/parallel_for.h>
+
+#include <Eigen/Dense>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "animate/influence.h"
+#include "core/error.h"
+#include "core/files.h"
+#include "core/geometry.h"
+#include "core/log.h"
+#include "core/mesh_io.h"
+#include "core/rigid.h"
+#include "landmarks/mesh_landmarks.h"
+#include "reconstruct/register.h"
+
+namespace facecap {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const char* const kRequired[] = {"endocanthion_left", "endocanthion_right", "pronasale"};
+
+// The measures of the performance: pairs of target landmarks.
+struct MeasureSpec {
+  const char* name;
+  const char* first;
+  const char* second;
+};
+const MeasureSpec kMeasures[] = {
+    {"mouth_opening", "labiale_superius", "labiale_inferius"},
+    {"eye_closure_left", "palpebrale_superius_left", "palpebrale_inferius_left"},
+    {"eye_closure_right", "palpebrale_superius_right", "palpebrale_inferius_right"},
+};
+
+Eigen::Vector3d Row(const PositionsD& p, int v) { return p.row(v).transpose(); }
+
+double Smoothstep01(double t) {
+  t = std::clamp(t, 0.0, 1.0);
+  return t * t * (3.0 - 2.0 * t);
+}
+
+// 1 within `inner`, 0 beyond `outer`, smooth between.
+double Bump(double distance, double inner, double outer) {
+  return 1.0 - Smoothstep01((distance - inner) / (outer - inner));
+}
+
+void CheckPositive(const char* name, double value) {
+  if (!std::isfinite(value) || value <= 0.0) {
+    throw InvalidInput(std::string("retarget: ") + name + " must be positive, got " +
+                       FormatNumber(value));
+  }
+}
+
+// Thin-plate spline in 3D (phi(r) = r) with an affine part, fitted to map a_j onto b_j.
+struct ThinPlate {
+  PositionsD centres;  // n by 3
+  PositionsD weights;  // n by 3
+  Eigen::Matrix<double, 4, 3> affine = Eigen::Matrix<double, 4, 3>::Zero();
+  bool active = false;
+
+  void Fit(const PositionsD& a, const PositionsD& b, double regularization) {
+    const int n = static_cast<int>(a.rows());
+    Eigen::MatrixXd m = Eigen::MatrixXd::Zero(n + 4, n + 4);
+    for (int i = 0; i < n; ++i) {
+      for (int j = 0; j < n; ++j) m(i, j) = (a.row(i) - a.row(j)).norm();
+      m(i, i) += regularization;
+      m(i, n) = m(n, i) = 1.0;
+      for (int k = 0; k < 3; ++k) m(i, n + 1 + k) = m(n + 1 + k, i) = a(i, k);
+    }
+    Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n + 4, 3);
+    rhs.topRows(n) = b;
+    const Eigen::MatrixXd x = m.fullPivLu().solve(rhs);
+    if (!x.allFinite() || (m * x - rhs).norm() > 1e-6 * (1.0 + rhs.norm())) {
+      throw InvalidInput(
+          "retarget: the landmarks do not span the face (the thin-plate system is singular): "
+          "they must not all lie in one plane");
+    }
+    centres = a;
+    weights = x.topRows(n);
+    affine = x.bottomRows(4);
+    active = true;
+  }
+  Eigen::Vector3d Apply(const Eigen::Vector3d& p) const {
+    if (!active) return p;
+    Eigen::Vector3d q = affine.row(0).transpose() + affine.bottomRows(3).transpose() * p;
+    for (int j = 0; j < centres.rows(); ++j) {
+      q += (p - Row(centres, j)).norm() * weights.row(j).transpose();
+    }
+    return q;
+  }
+};
+
+struct Similarity {
+  double scale = 1.0;
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+  Eigen::Vector3d Apply(const Eigen::Vector3d& p) const {
+    return scale * (rotation * p) + translation;
+  }
+  Eigen::Vector3d Inverse(const Eigen::Vector3d& q) const {
+    return rotation.transpose() * (q - translation) / scale;
+  }
+};
+
+Similarity FitSimilarity(const PositionsD& from, const PositionsD& to) {
+  const Eigen::Matrix4d m = Eigen::umeyama(from.transpose(), to.transpose(), true);
+  Similarity s;
+  const Eigen::Matrix3d sr = m.topLeftCorner<3, 3>();
+  s.scale = std::cbrt(sr.determinant());
+  s.rotation = sr / s.scale;
+  s.translation = m.topRightCorner<3, 1>();
+  return s;
+}
+
+// Robust rigid pose of `points` onto `rest` (the rbf.h rule: uniform, then Cauchy-like weights).
+RigidTransform RobustPose(const PositionsD& points, const PositionsD& rest) {
+  Eigen::VectorXd w = Eigen::VectorXd::Ones(points.rows());
+  RigidTransform pose = FeaturePose(points, rest, w);
+  for (int pass = 0; pass < 2; ++pass) {
+    Eigen::VectorXd r(points.rows());
+    for (int i = 0; i < points.rows(); ++i) {
+      r[i] = (pose.Apply(Row(points, i)) - Row(rest, i)).norm();
+    }
+    std::vector<double> sorted(r.data(), r.data() + r.size());
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    const double median = std::max(sorted[sorted.size() / 2], 1e-12);
+    for (int i = 0; i < points.rows(); ++i) w[i] = 1.0 / (1.0 + std::pow(r[i] / median, 2));
+    pose = FeaturePose(points, rest, w);
+  }
+  return pose;
+}
+
+std::string Names(const std::vector<std::string>& names) {
+  std::string s;
+  for (size_t i = 0; i < names.size(); ++i) s += (i ? ", " : "") + names[i];
+  return s;
+}
+
+// Per-point region scale on the target's neutral.
+struct Regions {
+  struct Bumped {
+    Eigen::Vector3d centre;
+    double inner, outer, ratio;
+  };
+  std::vector<Bumped> bumps;
+  double face = 1.0;
+  double At(const Eigen::Vector3d& p) const {
+    double sum = 0.0, weighted = 0.0;
+    for (const Bumped& b : bumps) {
+      const double g = Bump((p - b.centre).norm(), b.inner, b.outer);
+      sum += g;
+      weighted += g * (b.ratio - face);
+    }
+    return face + weighted / std::max(1.0, sum);
+  }
+};
+
+}  // namespace
+
+void RetargetOptions::Check() const {
+  CheckPositive("eye_inner", eye_inner);
+  CheckPositive("mouth_inner", mouth_inner);
+  CheckPositive("nose_inner", nose_inner);
+  CheckPositive("max_projection", max_projection);
+  if (!(eye_outer > eye_inner)) {
+    throw InvalidInput("retarget: eye_outer must exceed eye_inner, got " + FormatNumber(eye_outer));
+  }
+  if (!(mouth_outer > mouth_inner)) {
+    throw InvalidInput("retarget: mouth_outer must exceed mouth_inner, got " +
+                       FormatNumber(mouth_outer));
+  }
+  if (!(nose_outer > nose_inner)) {
+    throw InvalidInput("retarget: nose_outer must exceed nose_inner, got " +
+                       FormatNumber(nose_outer));
+  }
+  if (!std::isfinite(tps_regularization) || tps_regularization < 0.0) {
+    throw InvalidInput("retarget: tps_regularization must be >= 0, got " +
+                       FormatNumber(tps_regularization));
+  }
+  rbf.Check();
+  cut_options.Check();
+}
+
+RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& target,
+                        const RetargetOptions& options) {
+  options.Check();
+  const Stopwatch total;
+  Stopwatch watch;
+  RetargetResult result;
+  result.landmarks_origin = target.landmarks_origin;
+  result.nonrigid_icp = options.nonrigid_icp;
+  const MeshSequence& seq = source.sequence;
+  if (seq.num_frames() < 1) throw InvalidInput("retarget: the source sequence has no frames");
+  const PositionsD source_rest = seq.Frame(0).cast<double>();
+  const PositionsD target_rest = MeshPositions(target.mesh);
+  const int nv_source = seq.num_vertices();
+  const int nv_target = static_cast<int>(target_rest.rows());
+
+  // Landmarks: what both name, with the required ones on both sides.
+  std::map<std::string, int> source_lm, target_lm;
+  for (const Landmark& l : source.landmarks.landmarks) {
+    if (l.vertex < 0 || l.vertex >= nv_source) {
+      throw InvalidInput("retarget: source landmark " + l.name + " has vertex " +
+                         std::to_string(l.vertex) + " outside the source topology (" +
+                         std::to_string(nv_source) + " vertices)");
+    }
+    source_lm[l.name] = l.vertex;
+  }
+  for (const Landmark& l : target.landmarks.landmarks) {
+    if (l.vertex < 0 || l.vertex >= nv_target) {
+      throw InvalidInput("retarget: target landmark " + l.name + " has vertex " +
+                         std::to_string(l.vertex) + " outside the target mesh (" +
+                         std::to_string(nv_target) + " vertices)");
+    }
+    target_lm[l.name] = l.vertex;
+  }
+  for (const auto& [side, lm] : {std::pair<const char*, const std::map<std::string, int>*>{
+                                     "source", &source_lm},
+                                 {"target", &target_lm}}) {
+    std::vector<std::string> missing;
+    for (const char* name : kRequired) {
+      if (!lm->count(name)) missing.push_back(name);
+    }
+    if (!missing.empty()) {
+      throw InvalidInput(std::string("retarget: the ") + side + " landmarks lack " +
+                         Names(missing) + " (retargeting needs " + kRequired[0] + ", " +
+                         kRequired[1] + " and " + kRequired[2] + " on both faces)");
+    }
+  }
+  for (const auto& [name, v] : source_lm) {
+    if (target_lm.count(name)) result.common_landmarks.push_back(name);
+  }
+  const int nl = static_cast<int>(result.common_landmarks.size());
+  PositionsD lm_source(nl, 3), lm_target(nl, 3);
+  for (int i = 0; i < nl; ++i) {
+    lm_source.row(i) = source_rest.row(source_lm[result.common_landmarks[i]]);
+    lm_target.row(i) = target_rest.row(target_lm[result.common_landmarks[i]]);
+  }
+  auto source_at = [&](const std::string& n) { return Row(source_rest, source_lm.at(n)); };
+  auto target_at = [&](const std::string& n) { return Row(target_rest, target_lm.at(n)); };
+
+  // 1. Correspondence: similarity, then the thin-plate spline on what is left.
+  const Similarity similarity = FitSimilarity(lm_source, lm_target);
+  result.face_scale = similarity.scale;
+  PositionsD lm_similar(nl, 3);
+  double ss = 0.0;
+  for (int i = 0; i < nl; ++i) {
+    lm_similar.row(i) = similarity.Apply(Row(lm_source, i)).transpose();
+    ss += (lm_similar.row(i) - lm_target.row(i)).squaredNorm();
+  }
+  result.similarity_rms = std::sqrt(ss / nl);
+  ThinPlate tps;
+  if (nl >= 5) tps.Fit(lm_similar, lm_target, options.tps_regularization);
+  PositionsD warped(nv_source, 3);
+  tbb::parallel_for(0, nv_source, [&](int v) {
+    warped.row(v) = tps.Apply(similarity.Apply(Row(source_rest, v))).transpose();
+  });
+  LogInfo("retarget: " + std::to_string(nl) + " common landmarks (" +
+          Names(result.common_landmarks) + "), face scale " + FormatFixed(similarity.scale, 3) +
+          ", similarity residual " + FormatFixed(result.similarity_rms, 2) +
+          (tps.active ? ", thin-plate spline on top" : ", no thin-plate spline (fewer than 5)"));
+  const double target_en =
+      (target_at("endocanthion_left") - target_at("endocanthion_right")).norm();
+  if (options.nonrigid_icp) {
+    NonrigidIcpOptions icp;
+    icp.rigid_iterations = 0;
+    const double mm_per_unit = target.landmarks.mm_per_unit.value_or(1.0);
+    icp.mm_per_unit = mm_per_unit;
+    icp.max_distance_mm = options.max_projection * target_en * mm_per_unit;
+    std::vector<RegistrationLandmark> pins;
+    for (int i = 0; i < nl; ++i) {
+      pins.push_back({source_lm[result.common_landmarks[i]], Row(lm_target, i)});
+    }
+    Mesh topology = seq.topology();
+    const NonrigidIcpResult r = RegisterNonrigid(topology, warped, target.mesh, icp, pins);
+    warped = r.positions;
+    result.icp_rms = r.rms_distance_mm / mm_per_unit;
+  }
+
+  const Triangles target_triangles = MeshTriangles(target.mesh);
+  const SurfaceLocator locator(target_triangles, target_rest);
+  const double max_projection = options.max_projection * target_en;
+  std::set<int> taken;
+  double proj_ss = 0.0, snap_ss = 0.0;
+  for (const FeaturePointEntry& e : source.feature_points.points) {
+    if (e.vertex < 0 || e.vertex >= nv_source) {
+      throw InvalidInput("retarget: feature point vertex " + std::to_string(e.vertex) +
+                         " outside the source topology (" + std::to_string(nv_source) +
+                         " vertices)");
+    }
+    const Eigen::Vector3d p = Row(warped, e.vertex);
+    const SurfaceLocator::Hit hit = locator.Closest(p);
+    if (hit.distance > max_projection) {
+      ++result.dropped_features;
+      continue;
+    }
+    int corner = 0;
+    hit.barycentric.maxCoeff(&corner);
+    const int t = target_triangles(hit.triangle, corner);
+    if (!taken.insert(t).second) {
+      ++result.dropped_features;
+      continue;
+    }
+    result.source_feature_vertices.push_back(e.vertex);
+    result.target_feature_vertices.push_back(t);
+    result.feature_names.push_back(e.role == "landmark" ? e.name : "");
+    proj_ss += hit.distance * hit.distance;
+    result.projection_max = std::max(result.projection_max, hit.distance);
+    snap_ss += (Row(target_rest, t) - hit.point).squaredNorm();
+  }
+  const int nf = static_cast<int>(result.target_feature_vertices.size());
+  if (nf < 4) {
+    throw InvalidInput("retarget: only " + std::to_string(nf) + " of " +
+                       std::to_string(source.feature_points.points.size()) +
+                       " feature points have a counterpart on the target (the warped source "
+                       "lies farther than max_projection from its surface): the landmarks do not "
+                       "describe the same face");
+  }
+  result.projection_rms = std::sqrt(proj_ss / nf);
+  result.snap_rms = std::sqrt(snap_ss / nf);
+  result.seconds_correspondence = watch.Seconds();
+
+  // Ratios.
+  watch = Stopwatch();
+  auto ratio_of = [&](const std::string& region, const std::string& a, const std::string& b,
+                      bool midpoint_of_corners) -> RetargetRatio {
+    RetargetRatio r;
+    r.region = region;
+    if (midpoint_of_corners) {
+      r.measure = a + "-midpoint(endocanthia)";
+      const Eigen::Vector3d ms =
+          0.5 * (source_at("endocanthion_left") + source_at("endocanthion_right"));
+      const Eigen::Vector3d mt =
+          0.5 * (target_at("endocanthion_left") + target_at("endocanthion_right"));
+      r.source = (source_at(a) - ms).norm();
+      r.target = (target_at(a) - mt).norm();
+    } else {
+      r.measure = a + "-" + b;
+      if (!source_lm.count(a) || !source_lm.count(b) || !target_lm.count(a) ||
+          !target_lm.count(b)) {
+        r.measure += " (missing: the face's ratio)";
+        r.ratio = similarity.scale;
+        return r;
+      }
+      r.source = (source_at(a) - source_at(b)).norm();
+      r.target = (target_at(a) - target_at(b)).norm();
+    }
+    r.ratio = r.target / r.source;
+    return r;
+  };
+  const RetargetRatio eyes = ratio_of("eyes", "endocanthion_left", "endocanthion_right", false);
+  const RetargetRatio mouth = ratio_of("mouth", "cheilion_left", "cheilion_right", false);
+  RetargetRatio nose = ratio_of("nose", "pronasale", "", true);
+  const RetargetRatio nose_width =
+      ratio_of("nose_width", "alar_curvature_left", "alar_curvature_right", false);
+  if (nose_width.source > 0) {
+    nose.measure += " x " + nose_width.measure;
+    nose.ratio = std::sqrt(nose.ratio * nose_width.ratio);
+  }
+  RetargetRatio face;
+  face.region = "face";
+  face.measure = "similarity scale over the common landmarks";
+  face.ratio = similarity.scale;
+  result.ratios = {eyes, mouth, nose, face};
+
+  Regions regions;
+  regions.face = face.ratio;
+  for (const char* side : {"left", "right"}) {
+    const Eigen::Vector3d en = target_at(std::string("endocanthion_") + side);
+    const std::string ex = std::string("exocanthion_") + side;
+    const Eigen::Vector3d mid =
+        0.5 * (target_at("endocanthion_left") + target_at("endocanthion_right"));
+    const Eigen::Vector3d centre =
+        target_lm.count(ex) ? Eigen::Vector3d(0.5 * (en + target_at(ex)))
+                            : Eigen::Vector3d(en + 0.7 * (en - mid));
+    regions.bumps.push_back(
+        {centre, options.eye_inner * target_en, options.eye_outer * target_en, eyes.ratio});
+  }
+  if (target_lm.count("cheilion_left") && target_lm.count("cheilion_right")) {
+    const double width = (target_at("cheilion_left") - target_at("cheilion_right")).norm();
+    regions.bumps.push_back({0.5 * (target_at("cheilion_left") + target_at("cheilion_right")),
+                             options.mouth_inner * width, options.mouth_outer * width,
+                             mouth.ratio});
+  }
+  regions.bumps.push_back({target_at("pronasale"), options.nose_inner * target_en,
+                           options.nose_outer * target_en, nose.ratio});
+
+  // 2-4. Transfer of the feature points' motion.
+  const PositionsD target_normals = VertexNormals(target_triangles, target_rest);
+  const PositionsD source_normals = VertexNormals(MeshTriangles(seq.topology()), source_rest);
+  std::vector<Eigen::Matrix3d> frame_of(nf);
+  result.feature_scale.resize(nf);
+  PositionsD source_features_rest(nf, 3), target_features_rest(nf, 3);
+  double scale_sum = 0.0;
+  result.scale_min = 1e300;
+  result.scale_max = -1e300;
+  for (int i = 0; i < nf; ++i) {
+    const int s = result.source_feature_vertices[i];
+    const int t = result.target_feature_vertices[i];
+    source_features_rest.row(i) = source_rest.row(s);
+    target_features_rest.row(i) = target_rest.row(t);
+    const Eigen::Vector3d ns = similarity.rotation * Row(source_normals, s);
+    const Eigen::Vector3d nt = Row(target_normals, t);
+    Eigen::Matrix3d align = Eigen::Matrix3d::Identity();
+    if (ns.norm() > 0.5 && nt.norm() > 0.5) {
+      align = Eigen::Quaterniond::FromTwoVectors(ns, nt).toRotationMatrix();
+    }
+    const double scale = regions.At(Row(target_rest, t));
+    result.feature_scale[i] = scale;
+    frame_of[i] = scale * align * similarity.rotation;
+    scale_sum += scale;
+    result.scale_min = std::min(result.scale_min, scale);
+    result.scale_max = std::max(result.scale_max, scale);
+  }
+  result.scale_mean = scale_sum / nf;
+
+  FeatureTrajectories trajectories;
+  trajectories.vertices = result.target_feature_vertices;
+  trajectories.sample_rate = seq.sample_rate();
+  trajectories.frames.resize(seq.num_frames());
+  {
+    Progress progress("retarget: transferring frames", seq.num_frames());
+    tbb::parallel_for(0, seq.num_frames(), [&](int f) {
+      const auto frame = seq.Frame(f);
+      PositionsD x(nf, 3);
+      for (int i = 0; i < nf; ++i) {
+        x.row(i) = frame.row(result.source_feature_vertices[i]).cast<double>();
+      }
+      // Source frame f -> its neutral head pose, and back (H = pose^-1).
+      const RigidTransform to_rest = f == 0 ? RigidTransform() : RobustPose(x, source_features_rest);
+      const RigidTransform head = to_rest.Inverse();
+      // The head motion on the target: S H S^-1 (rotation conjugated, translation scaled).
+      RigidTransform target_head;
+      target_head.rotation = similarity.rotation * head.rotation * similarity.rotation.transpose();
+      target_head.translation = similarity.Apply(head.Apply(similarity.Inverse(Eigen::Vector3d::Zero())));
+      PositionsD y(nf, 3);
+      for (int i = 0; i < nf; ++i) {
+        const Eigen::Vector3d d = to_rest.Apply(Row(x, i)) - Row(source_features_rest, i);
+        y.row(i) = target_head.Apply(Row(target_features_rest, i) + frame_of[i] * d).transpose();
+      }
+      trajectories.frames[f] = y;
+      progress.Advance();
+    });
+  }
+  result.seconds_transfer = watch.Seconds();
+
+  // 5. Dense motion of the target.
+  watch = Stopwatch();
+  LogInfo("retarget: dense motion of " + std::to_string(nv_target) + " target vertices from " +
+          std::to_string(nf) + " feature points (RBF on the target's geometry)");
+  VertexAdjacency graph = BuildAdjacency(target.mesh);
+  if (options.cut) {
+    GeodesicCutOptions o = options.cut_options;
+    const std::vector<std::string> mouth = {"cheilion_left", "cheilion_right", "labiale_superius",
+                                            "labiale_inferius"};
+    const std::vector<std::string> eyes = {"endocanthion_left", "endocanthion_right",
+                                           "exocanthion_left", "exocanthion_right"};
+    auto has = [&](const std::vector<std::string>& names, std::string* missing) {
+      for (const std::string& n : names) {
+        if (!target_lm.count(n)) *missing += (missing->empty() ? "" : ", ") + n;
+      }
+      return missing->empty();
+    };
+    std::string mouth_missing, eyes_missing;
+    o.mouth = o.mouth && has(mouth, &mouth_missing);
+    o.eyes = o.eyes && has(eyes, &eyes_missing);
+    if (!mouth_missing.empty()) result.cut_note += "mouth not cut (no " + mouth_missing + ") ";
+    if (!eyes_missing.empty()) result.cut_note += "eyes not cut (no " + eyes_missing + ")";
+    if (o.mouth || o.eyes) {
+      const GeodesicCut cut = FindMouthAndEyeCut(target.mesh, target_rest, target.landmarks, o);
+      graph = CutAdjacency(graph, cut);
+      result.cut_mouth_edges = cut.mouth_edges;
+      result.cut_eye_edges = cut.eye_edges;
+    }
+  } else {
+    result.cut_note = "off";
+  }
+  const RbfInterpolator rbf(target.mesh, target_rest, result.target_feature_vertices, options.rbf,
+                            graph);
+  result.sequence = rbf.Reconstruct(trajectories);
+  result.seconds_dense = watch.Seconds();
+
+  // The performance measures.
+  for (const MeasureSpec& m : kMeasures) {
+    if (!target_lm.count(m.first) || !target_lm.count(m.second)) continue;
+    RetargetMeasure r;
+    r.name = m.name;
+    r.first = m.first;
+    r.second = m.second;
+    const std::string names[2] = {m.first, m.second};
+    for (int k = 0; k < 2; ++k) {
+      r.target_vertices[k] = target_lm[names[k]];
+      if (source_lm.count(names[k])) {
+        r.source_vertices[k] = source_lm[names[k]];
+      } else {  // the source vertex the correspondence puts nearest
+        const Eigen::RowVector3d q = target_rest.row(r.target_vertices[k]);
+        Eigen::Index nearest = 0;
+        (warped.rowwise() - q).rowwise().squaredNorm().minCoeff(&nearest);
+        r.source_vertices[k] = static_cast<int>(nearest);
+      }
+    }
+    for (int f = 0; f < seq.num_frames(); ++f) {
+      const auto a = seq.Frame(f);
+      const auto b = result.sequence.Frame(f);
+      r.source_distance.push_back(
+          (a.row(r.source_vertices[0]) - a.row(r.source_vertices[1])).cast<double>().norm());
+      r.target_distance.push_back(
+          (b.row(r.target_vertices[0]) - b.row(r.target_vertices[1])).cast<double>().norm());
+    }
+    auto peak = [](const std::vector<double>& d, int* frame, double* change) {
+      *frame = 0;
+      *change = 0.0;
+      for (size_t f = 0; f < d.size(); ++f) {
+        if (std::abs(d[f] - d[0]) > std::abs(*change)) {
+          *change = d[f] - d[0];
+          *frame = static_cast<int>(f);
+        }
+      }
+    };
+    peak(r.source_distance, &r.source_peak_frame, &r.source_change);
+    peak(r.target_distance, &r.target_peak_frame, &r.target_change);
+    {
+      const auto& s = r.source_distance;
+      const auto& t = r.target_distance;
+      const bool plateau =
+          std::abs(t[r.source_peak_frame] - t[0]) >= 0.99 * std::abs(r.target_change) &&
+          std::abs(s[r.target_peak_frame] - s[0]) >= 0.99 * std::abs(r.source_change);
+      r.peaks_agree = r.source_peak_frame == r.target_peak_frame || plateau;
+    }
+    r.expected_ratio = 0.5 * (regions.At(Row(target_rest, r.target_vertices[0])) +
+                              regions.At(Row(target_rest, r.target_vertices[1])));
+    r.agreement = r.source_change != 0.0
+                      ? r.target_change / r.source_change / r.expected_ratio
+                      : 0.0;
+    result.measures.push_back(r);
+  }
+  result.seconds_total = total.Seconds();
+  return result;
+}
+
+std::string RetargetResult::ToText() const {
+  std::ostringstream out;
+  out << "retarget: " << sequence.num_vertices() << " target vertices, " << sequence.num_frames()
+      << " frames, " << target_feature_vertices.size() << " feature points transferred";
+  if (dropped_features > 0) out << " (" << dropped_features << " without a counterpart)";
+  out << "\n";
+  out << "  landmarks (" << landmarks_origin << "): " << common_landmarks.size() << " in common";
+  out << "; similarity residual " << FormatFixed(similarity_rms, 2)
+      << ", feature points to the target surface " << FormatFixed(projection_rms, 2) << " RMS ("
+      << FormatFixed(projection_max, 2) << " max)";
+  if (nonrigid_icp) out << ", non-rigid ICP " << FormatFixed(icp_rms, 2) << " RMS";
+  out << "\n  ratios (target / source):";
+  for (const RetargetRatio& r : ratios) out << " " << r.region << " " << FormatFixed(r.ratio, 3);
+  out << "; per-point scale " << FormatFixed(scale_min, 3) << " .. " << FormatFixed(scale_max, 3)
+      << "\n";
+  for (const RetargetMeasure& m : measures) {
+    out << "  " << m.name << ": peak frame " << m.source_peak_frame << " -> "
+        << m.target_peak_frame << ", change " << FormatFixed(m.source_change, 2) << " -> "
+        << FormatFixed(m.target_change, 2) << " (expected ratio " << FormatFixed(m.expected_ratio, 3)
+        << ", agreement " << FormatFixed(m.agreement, 3) << ")"
+        << (m.peaks_agree ? (m.source_peak_frame == m.target_peak_frame ? "" : ", peaks on a plateau")
+                          : ", PEAKS DIFFER")
+        << "\n";
+  }
+  out << "  time: correspondence " << FormatFixed(seconds_correspondence, 1) << " s, transfer "
+      << FormatFixed(seconds_transfer, 1) << " s, dense " << FormatFixed(seconds_dense, 1)
+      << " s, total " << FormatFixed(seconds_total, 1) << " s\n";
+  return out.str();
+}
+
+namespace {
+
+std::string Default(const std::string& value, const std::string& fallback) {
+  return value.empty() ? fallback : value;
+}
+
+nlohmann::json Vec(const Eigen::Vector3d& p) { return {p.x(), p.y(), p.z()}; }
+
+}  // namespace
+
+RetargetResult RunRetarget(const RetargetJob& job) {
+  job.options.Check();
+  job.glb.Check();
+  const Stopwatch total;
+  if (job.out_dir.empty()) throw InvalidInput("retarget: no output folder (--out)");
+  if (job.target.empty()) throw InvalidInput("retarget: no target mesh (--target)");
+  const std::string session = job.source;
+  const bool default_sequence = job.sequence.empty();
+  const std::string sequence_path = Default(job.sequence, session + "/reconstruct/sequence.ply");
+  const std::string cache_path =
+      default_sequence ? Default(job.cache, session + "/reconstruct/sequence.pc2") : job.cache;
+  const std::string landmarks_path =
+      Default(job.source_landmarks, session + "/landmarks/landmarks.json");
+  const std::string points_path =
+      Default(job.feature_points, session + "/select/feature_points.json");
+  auto need = [&](const std::string& path, const std::string& what, const std::string& how) {
+    if (!fs::exists(path)) {
+      throw IoError("retarget: the source has no " + what + " (" + path + "): " + how);
+    }
+  };
+  need(sequence_path, "tracked sequence", "run facecap reconstruct, or give --sequence");
+  if (!cache_path.empty()) need(cache_path, "point cache", "run facecap reconstruct, or give --pc2");
+  need(landmarks_path, "landmarks", "run facecap landmarks, or give --source-landmarks");
+  need(points_path, "feature points", "run facecap select, or give --feature-points");
+  need(job.target, "target mesh", "check --target");
+
+  LogInfo("retarget: reading the source " + sequence_path);
+  RetargetSource source;
+  source.sequence = LoadSequence(sequence_path, cache_path);
+  source.landmarks = ReadLandmarks(landmarks_path);
+  ResolveLandmarks(&source.landmarks, source.sequence.topology(), landmarks_path);
+  source.feature_points = ReadFeaturePoints(points_path);
+  // 1 mm, as `facecap export`: the selection ran on this sequence.
+  CheckFeaturePointsFit(source.feature_points, source.sequence,
+                        1.0 / source.feature_points.mm_per_unit, points_path, sequence_path);
+
+  RetargetTarget target;
+  target.mesh = ReadMesh(job.target);
+  if (!job.target_landmarks.empty()) {
+    target.landmarks = ReadLandmarks(job.target_landmarks);
+    ResolveLandmarks(&target.landmarks, target.mesh, job.target_landmarks);
+    target.landmarks_origin = "given";
+  } else {
+    MeshLandmarkOptions o;
+    o.mm_per_unit = job.target_mm_per_unit;
+    try {
+      target.landmarks = FindMeshLandmarks(target.mesh, o).ToLandmarkSet();
+    } catch (const InvalidInput& e) {
+      throw InvalidInput("retarget: the target mesh " + job.target +
+                         " has no usable landmarks (the mesh-only finder: " + e.what() +
+                         "); give them with --target-landmarks");
+    } catch (const TopologyError& e) {
+      throw InvalidInput("retarget: the target mesh " + job.target +
+                         " has no usable landmarks (" + e.what() +
+                         "); give them with --target-landmarks");
+    }
+    target.landmarks_origin = "mesh-only";
+  }
+  for (const char* name : kRequired) {
+    if (!target.landmarks.Find(name)) {
+      std::vector<std::string> missing;
+      for (const char* n : kRequired) {
+        if (!target.landmarks.Find(n)) missing.push_back(n);
+      }
+      throw InvalidInput("retarget: the target landmarks " +
+                         Default(job.target_landmarks, "(mesh-only)") + " lack " +
+                         Names(missing) + " (retargeting needs endocanthion_left, "
+                         "endocanthion_right and pronasale)");
+    }
+  }
+
+  RetargetResult result = Retarget(source, target, job.options);
+  const double mm_per_unit = target.landmarks.mm_per_unit.value_or(
+      source.feature_points.mm_per_unit / result.face_scale);
+  const double fps = job.frames_per_second > 0 ? job.frames_per_second
+                                               : static_cast<double>(source.sequence.sample_rate());
+
+  StagingFolder out(job.out_dir);
+  WriteMesh(out.File("target.ply"), result.sequence.FrameMesh(0));
+  WriteSequencePc2(out.File("target.pc2"), result.sequence);
+  const GlbStats glb = WriteGlb(out.File("target.glb"), result.sequence, mm_per_unit, fps, job.glb);
+  {
+    nlohmann::json doc;
+    doc["requested"] = static_cast<int>(result.target_feature_vertices.size());
+    doc["strategy"] = "retarget";
+    doc["source_strategy"] = source.feature_points.strategy;
+    doc["mm_per_unit"] = mm_per_unit;
+    doc["points"] = nlohmann::json::array();
+    const PositionsD rest = MeshPositions(target.mesh);
+    std::map<int, const FeaturePointEntry*> by_vertex;
+    for (const FeaturePointEntry& e : source.feature_points.points) by_vertex[e.vertex] = &e;
+    for (size_t i = 0; i < result.target_feature_vertices.size(); ++i) {
+      const int t = result.target_feature_vertices[i];
+      const FeaturePointEntry& e = *by_vertex.at(result.source_feature_vertices[i]);
+      nlohmann::json p = {{"vertex", t},
+                          {"role", e.role},
+                          {"segment", e.segment},
+                          {"source_vertex", e.vertex},
+                          {"scale", result.feature_scale[i]},
+                          {"position", Vec(Row(rest, t))}};
+      if (!e.name.empty()) p["name"] = e.name;
+      doc["points"].push_back(p);
+    }
+    WriteTextAtomically(out.File("feature_points.json"), doc.dump(1) + "\n");
+  }
+  {
+    nlohmann::json j;
+    j["source"] = {{"session", session},
+                   {"sequence", sequence_path},
+                   {"cache", cache_path},
+                   {"landmarks", landmarks_path},
+                   {"feature_points", points_path},
+                   {"vertices", source.sequence.num_vertices()},
+                   {"frames", source.sequence.num_frames()},
+                   {"feature_point_count", source.feature_points.points.size()}};
+    j["target"] = {{"mesh", job.target},
+                   {"landmarks", job.target_landmarks.empty() ? "mesh-only" : job.target_landmarks},
+                   {"vertices", result.sequence.num_vertices()},
+                   {"mm_per_unit", mm_per_unit}};
+    nlohmann::json correspondences = nlohmann::json::array();
+    const PositionsD source_rest = source.sequence.Frame(0).cast<double>();
+    const PositionsD target_rest = MeshPositions(target.mesh);
+    for (const std::string& name : result.common_landmarks) {
+      const int s = source.landmarks.Find(name)->vertex;
+      const int t = target.landmarks.Find(name)->vertex;
+      correspondences.push_back({{"name", name},
+                                 {"source_vertex", s},
+                                 {"source_position", Vec(Row(source_rest, s))},
+                                 {"target_vertex", t},
+                                 {"target_position", Vec(Row(target_rest, t))}});
+    }
+    j["landmark_correspondences"] = correspondences;
+    j["landmarks_origin"] = result.landmarks_origin;
+    nlohmann::json ratios = nlohmann::json::array();
+    for (const RetargetRatio& r : result.ratios) {
+      ratios.push_back({{"region", r.region},
+                        {"measure", r.measure},
+                        {"source", r.source},
+                        {"target", r.target},
+                        {"ratio", r.ratio}});
+    }
+    j["ratios"] = ratios;
+    j["per_point_scale"] = {
+        {"min", result.scale_min}, {"mean", result.scale_mean}, {"max", result.scale_max}};
+    j["fit"] = {{"similarity_scale", result.face_scale},
+                {"similarity_rms", result.similarity_rms},
+                {"thin_plate_spline", result.common_landmarks.size() >= 5},
+                {"nonrigid_icp", result.nonrigid_icp},
+                {"icp_rms", result.icp_rms},
+                {"projection_rms", result.projection_rms},
+                {"projection_max", result.projection_max},
+                {"snap_rms", result.snap_rms},
+                {"feature_points", result.target_feature_vertices.size()},
+                {"dropped_feature_points", result.dropped_features},
+                {"cut_mouth_edges", result.cut_mouth_edges},
+                {"cut_eye_edges", result.cut_eye_edges},
+                {"cut_note", result.cut_note},
+                {"units", "target units"}};
+    nlohmann::json measures = nlohmann::json::array();
+    for (const RetargetMeasure& m : result.measures) {
+      measures.push_back({{"name", m.name},
+                          {"landmarks", {m.first, m.second}},
+                          {"source_vertices", {m.source_vertices[0], m.source_vertices[1]}},
+                          {"target_vertices", {m.target_vertices[0], m.target_vertices[1]}},
+                          {"source_peak_frame", m.source_peak_frame},
+                          {"target_peak_frame", m.target_peak_frame},
+                          {"peaks_agree", m.peaks_agree},
+                          {"source_change", m.source_change},
+                          {"target_change", m.target_change},
+                          {"expected_ratio", m.expected_ratio},
+                          {"agreement", m.agreement},
+                          {"source_distance", m.source_distance},
+                          {"target_distance", m.target_distance}});
+    }
+    j["measures"] = measures;
+    j["options"] = {{"nonrigid_icp", job.options.nonrigid_icp},
+                    {"eye_inner", job.options.eye_inner},
+                    {"eye_outer", job.options.eye_outer},
+                    {"mouth_inner", job.options.mouth_inner},
+                    {"mouth_outer", job.options.mouth_outer},
+                    {"nose_inner", job.options.nose_inner},
+                    {"nose_outer", job.options.nose_outer},
+                    {"tps_regularization", job.options.tps_regularization},
+                    {"max_projection", job.options.max_projection},
+                    {"rbf_kernel", RbfKernelName(job.options.rbf.kernel)},
+                    {"cut", job.options.cut},
+                    {"rbf_support", job.options.rbf.support},
+                    {"rbf_regularization", job.options.rbf.regularization}};
+    j["glb"] = {{"keys", glb.num_keys}, {"bytes", glb.file_bytes}, {"frames_per_second", fps}};
+    result.seconds_total = total.Seconds();
+    j["seconds"] = {{"correspondence", result.seconds_correspondence},
+                    {"transfer", result.seconds_transfer},
+                    {"dense", result.seconds_dense},
+                    {"total", result.seconds_total}};
+    WriteTextAtomically(out.File("retarget.json"), j.dump(1) + "\n");
+  }
+  out.Commit();
+  return result;
+}
+
+}  // namespace facecap
