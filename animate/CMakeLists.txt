@@ -21,6 +21,7 @@ target_link_libraries(facecap_export
 find_package(OpenCV REQUIRED COMPONENTS core imgproc)
 add_library(facecap_animate
   evaluate_animate.cc
+  geodesic_cut.cc
   influence.cc
   rbf.cc
   sensor_placement.cc
@@ -28,4 +29,17 @@ add_library(facecap_animate
 target_link_libraries(facecap_animate
   PUBLIC facecap_core facecap_select
   PRIVATE facecap_capture TBB::tbb nlohmann_json::nlohmann_json opencv_core opencv_imgproc
+          facecap_warnings)
+
+# `facecap animate SESSION` (animate/animate_stage.h): weights trained on the tracked take, the
+# dense sequence from its own, a C3D's or another capture's feature-point trajectories.
+target_sources(facecap_animate PRIVATE animate_stage.cc)
+target_link_libraries(facecap_animate PRIVATE facecap_export)
+
+# Retargeting onto another face (animate/retarget.h, issue 8 item 4): landmark warp, projection,
+# transfer of the feature points' motion, the target's dense motion from the RBF.
+add_library(facecap_retarget retarget.cc)
+target_link_libraries(facecap_retarget
+  PUBLIC facecap_core facecap_animate facecap_export
+  PRIVATE facecap_landmarks facecap_reconstruct TBB::tbb nlohmann_json::nlohmann_json
           facecap_warnings)

@@ -3,6 +3,7 @@
 
 namespace facecap {
 
+int RunAnimateCommand(int argc, char** argv);
 int RunCaptureCommand(int argc, char** argv);
 int RunCurvatureCommand(int argc, char** argv);
 int RunDemoCommand(int argc, char** argv);
@@ -11,6 +12,7 @@ int RunEvaluateCommand(int argc, char** argv);
 int RunExportCommand(int argc, char** argv);
 int RunReconstructCommand(int argc, char** argv);
 int RunRegisterCommand(int argc, char** argv);
+int RunRetargetCommand(int argc, char** argv);
 int RunRunCommand(int argc, char** argv);
 int RunConfigCommand(int argc, char** argv);
 int RunSelectCommand(int argc, char** argv);

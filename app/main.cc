@@ -18,7 +18,7 @@ struct Command {
 
 const Command kCommands[] = {
     {"demo", facecap::RunDemoCommand,
-     "generate a face-like surface, estimate its curvature, print a summary"},
+     "render the default synthetic session into demo/session and run the whole chain on it"},
     {"capture", facecap::RunCaptureCommand,
      "check a session's videos, synchronize the cameras, calibrate the rig"},
     {"curvature", facecap::RunCurvatureCommand,
@@ -29,8 +29,12 @@ const Command kCommands[] = {
      "from a captured session to one tracked mesh sequence (stereo, COLMAP, tracking)"},
     {"landmarks", facecap::RunLandmarksCommand,
      "inner eye corners and scale: 2D per view, triangulated onto the mesh, or from a bare mesh"},
+    {"animate", facecap::RunAnimateCommand,
+     "influence weights from the tracked take; every vertex from feature-point trajectories"},
     {"export", facecap::RunExportCommand,
      "export a session's sequence and feature points: C3D, PC2, glTF binary, OBJ/PLY per frame"},
+    {"retarget", facecap::RunRetargetCommand,
+     "carry a session's performance over to another face through its landmarks -> PLY/PC2/glb"},
     {"register", facecap::RunRegisterCommand,
      "register independently meshed frames into one topology (non-rigid ICP) -> PLY + PC2"},
     {"select", facecap::RunSelectCommand,
@@ -68,7 +72,10 @@ int main(int argc, char** argv) {
       try {
         return c.run(argc - 1, argv + 1);
       } catch (const facecap::Error& e) {
-        std::fprintf(stderr, "facecap %s: error: %s\n", c.name, e.what());
+        // A stage's message may start with its own name ("landmarks: frames must ..."): once.
+        std::string message = e.what();
+        if (message.rfind(name + ": ", 0) == 0) message.erase(0, name.size() + 2);
+        std::fprintf(stderr, "facecap %s: error: %s\n", c.name, message.c_str());
         return 1;
       } catch (const std::bad_alloc&) {
         std::fprintf(stderr, "facecap %s: error: out of memory\n", c.name);

@@ -286,6 +286,14 @@ PipelineReport RunPipeline(const std::vector<PipelineStage>& stages,
 
     const bool requested = only >= 0 ? i == only : from < 0 || i >= from;
     if (!requested) {
+      if (!output_present && only >= 0 && i > only) {
+        // After the --only stage, which may be running on a session for the first time.
+        outcome.status = StageOutcome::Status::kNotRequested;
+        outcome.reason = "not run";
+        LogVerbose(tag + "not requested, not run");
+        report.stages.push_back(outcome);
+        continue;
+      }
       if (!output_present) {
         throw InvalidInput("stage " + stage.name + " has not run on " + context.session + " (no " +
                            stage.output + "/): run without " +

@@ -15,7 +15,8 @@
 //
 // Forcing. `from`: the named stage and every later one run whatever their fingerprints; earlier
 // stages are not run (their outputs must exist: an error naming the first missing one; a stale
-// one is a warning). `only`: only the named stage, forced.
+// one is a warning). `only`: only the named stage, forced; the earlier stages' outputs must exist
+// as with `from`, the later stages are not looked at.
 //
 // Adding a stage (animate, export, ...) is one PipelineStage entry in the table
 // (app/pipeline_stages.cc): its name, output folder, inputs, options text and a run function.

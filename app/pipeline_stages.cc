@@ -4,7 +4,12 @@
 #include <fstream>
 #include <sstream>
 
+#include "animate/animate_stage.h"
+#include "animate/evaluate_animate.h"
+#include "animate/export_stage.h"
 #include "app/report.h"
+#include "app/retarget_stage.h"
+#include "app/stage_options.h"
 #include "capture/session.h"
 #include "core/error.h"
 #include "core/files.h"
@@ -118,22 +123,31 @@ std::vector<PipelineStage> FacecapStages() {
        },
        [](const PipelineContext& c) { return Options(c, "select"); },
        [](const PipelineContext& c) {
-         const SessionSelectOptions& o = Session(c).config.select;
-         SelectJob job;
-         job.sequence = c.session + "/reconstruct/sequence.ply";
-         job.cache = c.session + "/reconstruct/sequence.pc2";
-         job.landmarks = c.session + "/landmarks/landmarks.json";
-         job.selection = o.selection;
-         job.analysis = o.analysis;
-         job.range_of_motion = o.range_of_motion;
-         job.range_of_motion_mode = o.range_of_motion_mode;
-         job.write_picture = o.write_picture;
-         // RunSelectJob writes file by file: stage them so that select/ is whole or absent.
-         StagingFolder out(c.session + "/select");
-         job.out_dir = out.dir();
-         const std::string text = RunSelectJob(job).ToText();
-         out.Commit();
-         return text;
+         // As `facecap select SESSION` (app/stage_options.h): select/ is whole or absent.
+         return RunSelectJobStaged(SessionSelectJob(c.session, Session(c).config.select))
+             .ToText();
+       }});
+
+  // Onto another face, when the session has one (app/retarget_stage.h); it needs only
+  // select/ and landmarks/, so it comes right after select.
+  stages.push_back(RetargetPipelineStage(
+      [](const PipelineContext& c) -> const SessionRetargetOptions& {
+        return Session(c).config.retarget;
+      },
+      [](const PipelineContext& c) { return Options(c, "retarget"); }));
+
+  stages.push_back(
+      {"animate", "animate", nullptr,
+       [](const PipelineContext& c) {
+         return In(c, {"reconstruct/sequence.ply", "reconstruct/sequence.pc2",
+                       "select/feature_points.json"});
+       },
+       [](const PipelineContext& c) { return Options(c, "animate"); },
+       [](const PipelineContext& c) {
+         AnimateJob job;
+         job.session = c.session;
+         job.options = Session(c).config.animate;
+         return RunAnimate(job).ToText();
        }});
 
   stages.push_back(
@@ -153,11 +167,58 @@ std::vector<PipelineStage> FacecapStages() {
                    {gt + "/rig.yaml", gt + "/sync.json", gt + "/sequence.ply",
                     gt + "/sequence.pc2"});
        },
-       [](const PipelineContext& c) { return Options(c, "evaluate"); },
+       [](const PipelineContext& c) {
+         // The version changes with what the evaluation writes (2: vertex_errors.json for the
+         // report's renders), so that sessions evaluated before are evaluated again.
+         return "evaluation outputs 2\n" + Options(c, "evaluate");
+       },
        [](const PipelineContext& c) {
          std::error_code ec;
          fs::create_directories(c.session + "/evaluation", ec);
          return RunReconstructEvaluation(c.session, Session(c).config.evaluate).ToText();
+       }});
+
+  // Trains on the true range of motion, tests on the held-out speech take (ground truth only:
+  // it measures animate's method, not this session's reconstruction).
+  stages.push_back(
+      {"evaluate-animate", "evaluation/animate",
+       [](const PipelineContext& c, std::string* why_not) {
+         const std::string& truth = Session(c).ground_truth;
+         if (truth.empty()) *why_not = "the session names no ground_truth";
+         else if (!fs::is_regular_file(truth + "/heldout/sequence.pc2"))
+           *why_not = "no held-out performance " + truth + "/heldout/sequence.pc2";
+         return why_not->empty();
+       },
+       [](const PipelineContext& c) {
+         const std::string gt = Session(c).ground_truth;
+         return std::vector<std::string>{gt + "/sequence.ply", gt + "/sequence.pc2",
+                                         gt + "/heldout/sequence.pc2", gt + "/landmarks.json"};
+       },
+       [](const PipelineContext& c) { return Options(c, "evaluate_animate"); },
+       [](const PipelineContext& c) {
+         return RunAnimateEvaluation(c.session, Session(c).config.evaluate_animate).ToText();
+       }});
+
+  stages.push_back(
+      {"export", "export", nullptr,
+       [](const PipelineContext& c) {
+         const std::string from = Session(c).config.export_.sequence;
+         return In(c, {from + "/sequence.ply", from + "/sequence.pc2",
+                       "select/feature_points.json"});
+       },
+       [](const PipelineContext& c) { return Options(c, "export"); },
+       [](const PipelineContext& c) {
+         const SessionExportOptions& o = Session(c).config.export_;
+         ExportJob job;
+         job.session = c.session;
+         job.formats = ParseExportFormats(o.formats);
+         if (o.sequence == "animate") {
+           job.sequence = c.session + "/animate/sequence.ply";
+           job.cache = c.session + "/animate/sequence.pc2";
+         }
+         job.max_point_offset_mm = o.max_point_offset_mm;
+         job.glb = o.glb;
+         return RunExport(job).ToText();
        }});
 
   stages.push_back(

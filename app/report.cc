@@ -1,4 +1,6 @@
 #include "app/report.h"
+#include "app/report_renders.h"
+#include "app/retarget_report.h"
 
 #include <algorithm>
 #include <cmath>
@@ -83,6 +85,14 @@ std::string Cell(const json& v) {
       return s;
     }
     return std::to_string(v.size()) + " entries";
+  }
+  if (v.is_object() && v.size() <= 8) {  // {"cam00": 6, ...} as "cam00 6, ..."
+    std::string s;
+    for (const auto& [k, e] : v.items()) {
+      if (e.is_object() || e.is_array()) return "{...}";
+      s += (s.empty() ? "" : ", ") + Escape(k) + " " + Cell(e);
+    }
+    return s;
   }
   return "{...}";
 }
@@ -409,7 +419,9 @@ std::string UtcNow() {
 const std::vector<std::pair<std::string, std::string>> kStageFolders = {
     {"capture", "capture"},   {"reconstruct", "reconstruct"},
     {"landmarks", "landmarks"}, {"select", "select"},
-    {"evaluate", "evaluation/reconstruct"}};
+    {"evaluate", "evaluation/reconstruct"}, {"animate", "animate"},
+    {"evaluate-animate", "evaluation/animate"}, {"export", "export"},
+    {"retarget", "retarget"}};
 
 }  // namespace
 
@@ -421,6 +433,10 @@ std::vector<std::string> ReportInputs(const std::string& session_folder) {
         "landmarks/landmarks.json", "landmarks/report.json", "landmarks/landmarks.png",
         "select/report.json", "select/selection.png", "select/feature_points.json",
         "evaluation/reconstruct/evaluation.json", "evaluation/reconstruct/geometry_error.png",
+        "animate/animate.json", "evaluation/animate/evaluation.json",
+        "evaluation/animate/error_vs_n.png", "retarget/retarget.json", "retarget/target.pc2",
+        "evaluation/reconstruct/vertex_errors.json", "reconstruct/reference.ply",
+        "reconstruct/sequence.ply", "reconstruct/sequence.pc2",
         "ground_truth/rig.yaml", "ground_truth/landmarks.json", "ground_truth/cameras.png"}) {
     files.push_back(session_folder + "/" + f);
   }
@@ -442,14 +458,25 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
   page.Heading("run", "Stages");
   {
     std::vector<std::vector<std::string>> rows = {{"stage", "output", "finished", "seconds"}};
+    std::vector<std::string> labels;
+    std::vector<double> seconds;
     for (const auto& [stage, folder] : kStageFolders) {
       const auto fp = ReadJson(session + "/" + folder + "/.fingerprint");
+      if (fp && fp->contains("seconds") && (*fp)["seconds"].is_number()) {
+        labels.push_back(stage);
+        seconds.push_back((*fp)["seconds"].get<double>());
+      }
       const bool present = fs::is_directory(session + "/" + folder);
       rows.push_back({stage, folder + "/",
                       fp ? Escape(fp->value("finished", "")) : present ? "(run alone)" : "not run",
                       fp ? Num(fp->value("seconds", 0.0), 1) : "-"});
     }
     page.Table(rows, "what each stage wrote into the session (seconds: wall time in facecap run)");
+    if (!labels.empty()) {
+      WritePng(out.File("stage_seconds.png"),
+               BarChart("wall time per stage in facecap run, s", labels, seconds, "s"));
+      page.Picture("stage_seconds.png", "wall time per stage (the table's seconds)");
+    }
   }
 
   // The rig.
@@ -507,6 +534,19 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
     page.Rows((*cal)["cameras"], {"name", "rms_px", "initial_rms_px", "max_error_px",
                                   "corners_used", "corners_rejected", "views_used"},
               "calibration per camera (px)");
+    if (cal->contains("cameras") && (*cal)["cameras"].is_array() && !(*cal)["cameras"].empty()) {
+      std::vector<std::string> labels;
+      std::vector<double> rms;
+      for (const json& c : (*cal)["cameras"]) {
+        labels.push_back(c.value("name", "?"));
+        rms.push_back(At(c, "rms_px").is_number() ? At(c, "rms_px").get<double>()
+                                                 : std::numeric_limits<double>::quiet_NaN());
+      }
+      WritePng(out.File("calibration_rms.png"),
+               BarChart("reprojection RMS per camera after bundle adjustment, px", labels, rms,
+                        "px"));
+      page.Picture("calibration_rms.png", "reprojection RMS per camera (the table's rms_px)");
+    }
     if (CopyPicture(session, "capture/calibration.png", out, "calibration.png")) {
       page.Picture("calibration.png", "detected board corners and the calibrated reprojections");
     }
@@ -523,10 +563,28 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
                   {"reference_frame", "reference frame"}, {"cameras", "cameras"},
                   {"stereo.min_depth_mm", "depth range from, mm"},
                   {"stereo.max_depth_mm", "depth range to, mm"},
+                  {"rig_check.points3d", "rig check: sparse points"},
+                  {"rig_check.median_reprojection_error_px",
+                   "rig check: median reprojection error with the rig's poses, px"},
                   {"rig_check.adjusted_mean_error_px", "rig check: mean error after BA, px"},
+                  {"stereo.valid_pixels", "stereo: valid pixels per camera"},
                   {"fused_points", "fused points"}, {"poisson_vertices", "Poisson vertices"},
                   {"vertices", "reference mesh vertices"}, {"faces", "reference mesh faces"}},
                  "reference frame");
+    // The means `facecap reconstruct` prints ("tracking  159 frames, mean coverage 99.2 %").
+    if (rec->contains("frames") && (*rec)["frames"].is_array() && !(*rec)["frames"].empty()) {
+      double coverage = 0, residual = 0;
+      for (const json& f : (*rec)["frames"]) {
+        coverage += f.value("coverage", 0.0);
+        residual += f.value("mean_residual_px", 0.0);
+      }
+      const double n = static_cast<double>((*rec)["frames"].size());
+      page.Table({{"figure", "value"},
+                  {"tracked frames", Num(n)},
+                  {"mean coverage, %", FormatFixed(100.0 * coverage / n, 1)},
+                  {"mean residual, px", FormatFixed(residual / n, 3)}},
+                 "tracking");
+    }
     page.Figures(*rec,
                  {{"seconds.decode", "decode"}, {"seconds.rig_check", "rig check (COLMAP)"},
                   {"seconds.stereo", "dense stereo"}, {"seconds.fusion", "fusion (COLMAP)"},
@@ -567,10 +625,18 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
                  {{"reference.geometry.rms_mm", "reference mesh: RMS distance to the true surface, mm"},
                   {"reference.geometry.p95_mm", "reference mesh: p95, mm"},
                   {"reference.geometry.max_mm", "reference mesh: max, mm"},
+                  {"reference.geometry.mean_signed_mm", "reference mesh: mean signed, mm"},
                   {"reference.geometry_after_rigid_refit.rms_mm", "after a rigid refit: RMS, mm"},
-                  {"reference.coverage", "coverage of the seen face"},
+                  {"reference.refit_rotation_deg", "the refit's rotation, degrees"},
+                  {"reference.refit_translation_at_centroid_mm",
+                   "the refit's translation at the centroid, mm"},
+                  {"reference.coverage", "coverage of the seen face (fraction)"},
+                  {"reference.seen_area_fraction", "seen part of the true face (fraction)"},
                   {"tracked.geometry.rms_mm", "tracked frames: RMS distance, mm"},
+                  {"tracked.geometry.p95_mm", "tracked frames: p95, mm"},
+                  {"tracked.geometry.max_mm", "tracked frames: max, mm"},
                   {"tracked.last_drift.rms_mm", "drift at the last frame: RMS, mm"},
+                  {"tracked.last_drift.p95_mm", "drift at the last frame: p95, mm"},
                   {"tracked.last_drift.max_mm", "drift at the last frame: max, mm"},
                   {"alignment.rms_mm", "rig alignment residual, mm"}},
                  "geometry and drift");
@@ -592,6 +658,17 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
     page.AllFigures(*eval, "evaluation/reconstruct/evaluation.json");
   }
 
+  // The reference mesh and tracked frames, rendered (app/report_renders.h).
+  page.Heading("meshes", "Meshes");
+  {
+    std::string note;
+    for (const ReportPicture& p : ReconstructionRenders(session, &note)) {
+      WritePng(out.File(p.file), p.image);
+      page.Picture(p.file, p.caption);
+    }
+    if (!note.empty()) page.Para(note);
+  }
+
   // Landmarks.
   page.Heading("landmarks", "Landmarks and scale");
   const auto lm = ReadJson(session + "/landmarks/landmarks.json");
@@ -599,6 +676,8 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
     page.Figures(*lr, {{"intercanthal_width_mm", "intercanthal width, mm"},
                        {"population", "population"},
                        {"population_mean_mm", "population mean, mm"},
+                       {"population_sd_mm", "population standard deviation, mm"},
+                       {"faces_per_camera", "faces found per camera"},
                        {"mesh_only_endocanthion_left_mm", "mesh-only cross-check, left, mm"},
                        {"mesh_only_endocanthion_right_mm", "mesh-only cross-check, right, mm"},
                        {"frames", "frames"}},
@@ -633,6 +712,8 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
           }
         }
         std::vector<std::vector<std::string>> rows = {{"landmark", "error mm", "dx", "dy", "dz"}};
+        std::vector<std::string> labels;
+        std::vector<double> errors;
         for (const json& l : (*lm)["landmarks"]) {
           const auto it = true_pos.find(l.value("name", ""));
           if (it == true_pos.end() || !l.contains("position")) continue;
@@ -640,9 +721,17 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
                                   l["position"][2].get<double>());
           const Eigen::Vector3d d = R * p + t - it->second;
           rows.push_back({Escape(it->first), Num(d.norm()), Num(d.x()), Num(d.y()), Num(d.z())});
+          labels.push_back(it->first);
+          errors.push_back(d.norm());
         }
         page.Table(rows, "against the true landmarks (frame " + std::to_string(first) +
                              ", in the true world through the rig alignment), mm");
+        if (!labels.empty()) {
+          WritePng(out.File("landmark_errors.png"),
+                   BarChart("landmark error against the truth, mm", labels, errors, "mm"));
+          page.Picture("landmark_errors.png", "distance of each landmark to the true one (the "
+                                              "table's error column)");
+        }
       } else if (rot.is_array()) {
         page.Para("landmark errors not shown: tracked frame 0 (synchronized " +
                   std::to_string(first) + ") is not the true sequence's frame 0 (" +
@@ -671,7 +760,17 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
         page.Figures(*sel, sub, k);
       }
     }
-    for (const char* list : {"segments", "roles"}) {
+    // The points by role (what `facecap select` prints: "500: 7 landmarks, 297 deepest, ...").
+    if (const auto fp = ReadJson(session + "/select/feature_points.json");
+        fp && fp->contains("points") && (*fp)["points"].is_array()) {
+      std::map<std::string, int> roles;
+      for (const json& p : (*fp)["points"]) ++roles[p.value("role", "?")];
+      std::vector<std::vector<std::string>> rows = {{"role", "points"}};
+      for (const auto& [role, count] : roles) rows.push_back({Escape(role), std::to_string(count)});
+      rows.push_back({"all", std::to_string((*fp)["points"].size())});
+      page.Table(rows, "feature points by role (select/feature_points.json)");
+    }
+    for (const char* list : {"range_of_motion_curves", "segments", "roles"}) {
       if (sel->contains(list)) page.Rows((*sel)[list], {}, list, 25);
     }
     if (CopyPicture(session, "select/selection.png", out, "selection.png")) {
@@ -680,6 +779,180 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
     page.AllFigures(*sel, "select/report.json");
   } else {
     page.Missing("select/report.json", "facecap select");
+  }
+
+  // Animate: the weights, their fit and the dense sequence (animate/animate_stage.h).
+  page.Heading("animate", "Animation from the feature points");
+  if (const auto an = ReadJson(session + "/animate/animate.json")) {
+    page.Figures(*an,
+                 {{"vertices", "vertices"}, {"points", "feature points N"},
+                  {"k", "k (points per vertex)"}, {"options.regularization", "regularization"},
+                  {"training.frames", "training frames (tracked)"},
+                  {"trajectories.source", "trajectories"}, {"trajectories.frames", "frames animated"},
+                  {"trajectories.frame_rate", "frame rate, fps"}},
+                 "weights and trajectories");
+    std::vector<std::vector<std::string>> rows = {
+        {"reconstruction against", "frames", "RMS mm", "p95 mm", "max mm", "weights"}};
+    for (const auto& [key, label] :
+         std::vector<std::pair<std::string, std::string>>{
+             {"training_frames", "the tracked training frames"},
+             {"left_out_frames", "left-out tracked frames"},
+             {"against_sequence", "the given capture"}}) {
+      const json f = At(*an, "fit." + key);
+      if (!f.is_object()) continue;
+      if (f.value("frames", 0) == 0) {
+        rows.push_back({Escape(label), "0", "-", "-", "-", Escape(f.value("note", ""))});
+        continue;
+      }
+      rows.push_back({Escape(label), Cell(At(f, "frames")), Cell(At(f, "rms_mm")),
+                      Cell(At(f, "p95_mm")), Cell(At(f, "max_mm")), Escape(f.value("weights", ""))});
+    }
+    page.Table(rows, "fit: per vertex and frame, the distance to the tracked vertex");
+    page.Figures(*an,
+                 {{"bytes.weights", "weights.bin, bytes"},
+                  {"bytes.trajectories", "trajectories (N x 3 float32 per frame), bytes"},
+                  {"bytes.full_positions", "full positions (V x 3 float32 per frame), bytes"},
+                  {"compression", "compression (full / (trajectories + weights))"},
+                  {"compression_per_frame", "per frame alone (V / N)"},
+                  {"seconds.train", "training, s"}, {"seconds.left_out_fit", "left-out fit, s"},
+                  {"seconds.reconstruct", "reconstruction, s"}, {"seconds.total", "total, s"}},
+                 "storage and time");
+    page.AllFigures(*an, "animate/animate.json");
+  } else {
+    page.Missing("animate/animate.json", "facecap animate");
+  }
+
+  // The evaluation of animate on the held-out performance (animate/evaluate_animate.h).
+  if (const auto ea = ReadJson(session + "/evaluation/animate/evaluation.json")) {
+    page.Heading("evaluate-animate", "Animation against the ground truth");
+    page.Para("Trained on the true range of motion (" +
+              Cell(At(*ea, "frames.training")) + " frames, +" +
+              Cell(At(*ea, "options.noise_mm")) + " mm noise), tested on the held-out speech take (" +
+              Cell(At(*ea, "frames.heldout")) +
+              " frames) from its true feature-point trajectories; rom = the " +
+              Cell(At(*ea, "frames.rom_test")) + " left-out range-of-motion frames.");
+    {
+      // What ran (the session's evaluate_animate: section may ask for less than the full table).
+      std::vector<std::string> percents, strategies;
+      const json all = At(*ea, "rows");
+      for (const json& r : all.is_array() ? all : json::array()) {
+        const std::string p = Cell(At(r, "percent")), st = r.value("strategy", "");
+        if (std::find(percents.begin(), percents.end(), p) == percents.end()) percents.push_back(p);
+        if (std::find(strategies.begin(), strategies.end(), st) == strategies.end()) {
+          strategies.push_back(st);
+        }
+      }
+      std::string text = "Run: N =";
+      for (const auto& p : percents) text += " " + p + (&p == &percents.back() ? " %" : ",");
+      text += " of the vertices; strategies";
+      for (const auto& st : strategies) text += " " + st + (&st == &strategies.back() ? "." : ",");
+      if (percents.size() < 4) {
+        text += " (the full table, facecap run's default, is evaluate_animate.percents: "
+                "[0.5, 1, 2, 5].)";
+      }
+      if (!percents.empty()) page.Para(text);
+    }
+    std::vector<std::vector<std::string>> rows = {
+        {"strategy", "N %", "N", "trained RMS mm", "p95", "mouth", "eyes", "training-free RMS",
+         "p95", "mouth", "eyes", "compression", "rom trained", "rom training-free"}};
+    const json table = At(*ea, "rows");
+    if (table.is_array()) {
+      for (const json& r : table) {
+        rows.push_back({Escape(r.value("strategy", "")), Cell(At(r, "percent")), Cell(At(r, "points")),
+                        Cell(At(r, "trained.face.rms_mm")), Cell(At(r, "trained.face.p95_mm")),
+                        Cell(At(r, "trained.mouth.rms_mm")), Cell(At(r, "trained.eyes.rms_mm")),
+                        Cell(At(r, "training_free.face.rms_mm")),
+                        Cell(At(r, "training_free.face.p95_mm")),
+                        Cell(At(r, "training_free.mouth.rms_mm")),
+                        Cell(At(r, "training_free.eyes.rms_mm")), Cell(At(r, "compression_trained")),
+                        Cell(At(r, "trained_rom_frames.face.rms_mm")),
+                        Cell(At(r, "training_free_rom_frames.face.rms_mm"))});
+      }
+    }
+    page.Table(rows, "per strategy and N: RMS vertex error on the speech take, mm");
+    std::vector<std::vector<std::string>> goals = {{"goal (issue 8)", "measured", "limit", "result"}};
+    const json goal_list = At(*ea, "goals");
+    if (goal_list.is_array()) {
+      for (const json& g : goal_list) {
+        goals.push_back({Escape(g.value("name", "")),
+                         Cell(At(g, "value")) + " " + Escape(g.value("unit", "")),
+                         "&le; " + Cell(At(g, "limit")), g.value("pass", false) ? "pass" : "FAIL"});
+      }
+    }
+    page.Table(goals, "goals");
+    const json findings = At(*ea, "findings");
+    if (findings.is_array()) {
+      for (const json& f : findings) {
+        if (f.is_string()) page.Para(f.get<std::string>());
+      }
+    }
+    if (CopyPicture(session, "evaluation/animate/error_vs_n.png", out, "error_vs_n.png")) {
+      page.Picture("error_vs_n.png", "RMS error against N, trained (left) and training-free "
+                                     "(right); dashed: the goals");
+    }
+    page.AllFigures(*ea, "evaluation/animate/evaluation.json");
+  }
+
+  // Export: what was written (animate/export_stage.h).
+  page.Heading("export", "Export");
+  if (fs::is_directory(session + "/export")) {
+    std::vector<std::vector<std::string>> rows = {{"file", "bytes"}};
+    std::vector<fs::path> entries;
+    for (const auto& e : fs::directory_iterator(session + "/export")) entries.push_back(e.path());
+    std::sort(entries.begin(), entries.end());
+    for (const fs::path& p : entries) {
+      const std::string name = p.filename().string();
+      if (name.empty() || name[0] == '.') continue;
+      std::error_code ec;
+      if (fs::is_directory(p, ec)) {
+        uintmax_t bytes = 0, count = 0;
+        for (const auto& f : fs::recursive_directory_iterator(p)) {
+          if (f.is_regular_file()) bytes += f.file_size(), ++count;
+        }
+        rows.push_back({Escape(name) + "/ (" + std::to_string(count) + " files)",
+                        std::to_string(bytes)});
+      } else {
+        rows.push_back({Escape(name), std::to_string(fs::file_size(p, ec))});
+      }
+    }
+    page.Table(rows, "SESSION/export/");
+  } else {
+    page.Missing("export/", "facecap export");
+  }
+
+  // Retarget: the source and the target side by side, and retarget.json's figures
+  // (app/retarget_report.h, animate/retarget.h).
+  if (const std::optional<json> rt = ReadJson(session + "/retarget/retarget.json")) {
+    page.Heading("retarget", "Retarget");
+    std::string caption;
+    if (const std::optional<Image> picture = RetargetPicture(session, &caption)) {
+      WritePng(out.File("retarget.png"), *picture);
+      page.Picture("retarget.png", caption);
+    }
+    std::vector<std::vector<std::string>> rows = {
+        {"measure", "source peak frame", "target peak frame", "source change", "target change",
+         "expected ratio", "agreement"}};
+    for (const json& m : rt->value("measures", json::array())) {
+      rows.push_back({Escape(m.value("name", "")), Cell(m["source_peak_frame"]),
+                      Cell(m["target_peak_frame"]), Cell(m["source_change"]),
+                      Cell(m["target_change"]), Cell(m["expected_ratio"]), Cell(m["agreement"])});
+    }
+    page.Table(rows, "the performance kept (agreement = (target / source change) / ratio; "
+                     "the goal: same peak frames, agreement within 0.9 .. 1.1)");
+    std::vector<std::vector<std::string>> ratios = {{"region", "measure", "ratio"}};
+    for (const json& r : rt->value("ratios", json::array())) {
+      ratios.push_back({Escape(r.value("region", "")), Escape(r.value("measure", "")),
+                        Cell(r["ratio"])});
+    }
+    page.Table(ratios, "anthropometric ratios, target / source");
+    page.Figures(*rt,
+                 {{"fit.similarity_rms", "landmark similarity residual RMS"},
+                  {"fit.projection_rms", "feature points to the target surface, RMS"},
+                  {"fit.projection_max", "... max"},
+                  {"fit.feature_points", "feature points transferred"},
+                  {"fit.dropped_feature_points", "feature points without a counterpart"},
+                  {"seconds.total", "seconds"}},
+                 "SESSION/retarget/retarget.json");
   }
 
   // The config.

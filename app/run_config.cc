@@ -6,6 +6,7 @@
 #include <set>
 #include <sstream>
 
+#include "animate/export_stage.h"
 #include "core/error.h"
 #include "core/yaml_config.h"
 
@@ -111,6 +112,57 @@ KeyEntry Choice(const char* section, const char* key, Access access,
   return e;
 }
 
+// A list of numbers or strings: a YAML sequence (flow `[2, 5]` or block), printed in flow style.
+template <typename T, typename Access>
+KeyEntry List(const char* section, const char* key, Access access, double lo, double hi,
+              const char* comment) {
+  KeyEntry e;
+  e.meta.section = section;
+  e.meta.key = key;
+  e.meta.comment = comment;
+  e.meta.range = std::is_same_v<T, std::string> ? "" : "each " + RangeText(lo, hi);
+  e.meta.print = [access](const RunConfig& c) -> std::string {
+    std::string out = "[";
+    for (const T& v : access(const_cast<RunConfig&>(c))) {
+      if (out.size() > 1) out += ", ";
+      if constexpr (std::is_same_v<T, std::string>) out += v;
+      else out += FormatNumber(static_cast<double>(v));
+    }
+    return out + "]";
+  };
+  e.read = [access, lo, hi](const YamlConfig& yaml, const YAML::Node& map,
+                            const std::string& where, const std::string& leaf, RunConfig* c) {
+    const YAML::Node node = map[leaf];
+    const std::string name = YamlConfig::Name(where, leaf);
+    if (!node.IsSequence()) yaml.Fail(node, name, "expected a list ([a, b, ...])");
+    std::vector<T> values;
+    for (size_t i = 0; i < node.size(); ++i) {
+      const std::string item = name + "[" + std::to_string(i) + "]";
+      T v{};
+      bool ok = node[i].IsScalar();
+      if (ok) {
+        try {
+          v = node[i].as<T>();
+        } catch (const YAML::Exception&) {
+          ok = false;
+        }
+      }
+      if (!ok) {
+        yaml.Fail(node[i], item,
+                  std::is_same_v<T, std::string> ? "expected a string" : "expected a number");
+      }
+      if constexpr (!std::is_same_v<T, std::string>) {
+        if (!std::isfinite(static_cast<double>(v)) || v < lo || v > hi) {
+          yaml.Fail(node[i], item, "must be " + RangeText(lo, hi) + ", got " + FormatNumber(v));
+        }
+      }
+      values.push_back(v);
+    }
+    access(*c) = values;
+  };
+  return e;
+}
+
 // One key per field: the key is the field's path in the section's Options struct.
 #define FACECAP_NUM(T, SECTION, FIELD, LO, HI, COMMENT)                                     \
   Number<T>(#SECTION, #FIELD, [](RunConfig& c) -> T& { return c.SECTION.FIELD; }, LO, HI, \
@@ -118,6 +170,12 @@ KeyEntry Choice(const char* section, const char* key, Access access,
 #define FACECAP_CHOICE(E, SECTION, FIELD, NAMES, COMMENT)                                  \
   Choice<E>(#SECTION, #FIELD, [](RunConfig& c) -> E& { return c.SECTION.FIELD; }, NAMES, \
             COMMENT)
+#define FACECAP_LIST(T, SECTION, FIELD, LO, HI, COMMENT)                                    \
+  List<T>(#SECTION, #FIELD, [](RunConfig& c) -> std::vector<T>& { return c.SECTION.FIELD; }, \
+          LO, HI, COMMENT)
+// The export: section lives in RunConfig::export_ (export is a C++ keyword).
+#define FACECAP_EXPORT(T, FIELD, LO, HI, COMMENT) \
+  Number<T>("export", #FIELD, [](RunConfig& c) -> T& { return c.export_.FIELD; }, LO, HI, COMMENT)
 
 std::vector<KeyEntry> MakeTable() {
   using P = std::vector<std::pair<std::string, FlowPreset>>;
@@ -129,6 +187,7 @@ std::vector<KeyEntry> MakeTable() {
   using RM = std::vector<std::pair<std::string, RangeOfMotionMode>>;
   using CF = std::vector<std::pair<std::string, CurvatureFit>>;
   using PA = std::vector<std::pair<std::string, Parameterization>>;
+  using RK = std::vector<std::pair<std::string, RbfKernel>>;
   return {
       // capture (capture/capture_stage.h, capture/sync.h, capture/calibration.h)
       FACECAP_NUM(int, capture, calibration_stride, 1, 1000,
@@ -385,11 +444,104 @@ std::vector<KeyEntry> MakeTable() {
                   "error at full colour in geometry_error.png (0 = the reference's p95), mm"),
       FACECAP_NUM(double, evaluate, goal_geometry_rms_mm, 0, 1e4, "goal: geometry RMS, mm"),
       FACECAP_NUM(double, evaluate, goal_drift_rms_mm, 0, 1e4, "goal: drift RMS, mm"),
+
+      // animate (animate/animate_stage.h, animate/influence.h)
+      FACECAP_NUM(int, animate, k, 1, 64,
+                  "feature points each vertex depends on (its k geodesically nearest; needs 3k + 1 "
+                  "tracked frames)"),
+      FACECAP_NUM(double, animate, regularization, 0, 1e6,
+                  "relative ridge term of the weights (0 = plain least squares)"),
+      FACECAP_NUM(double, animate, stable_fraction, 0.001, 1,
+                  "share of the feature points (the least moving) that carry the head pose"),
+      FACECAP_NUM(int, animate, holdout_every, 0, 1e6,
+                  "fit measured on every r-th tracked frame left out of a first training "
+                  "(0 = none, else >= 2); the stored weights use every frame"),
+      FACECAP_NUM(double, animate, max_point_offset_mm, 0.001, 1e4,
+                  "a feature point this far from its vertex in every frame is of another mesh, mm"),
+
+      // evaluate_animate (animate/evaluate_animate.h), with ground truth and its heldout/ only
+      FACECAP_LIST(double, evaluate_animate, percents, 0.001, 100,
+                   "N as % of the vertices (the goals are at 2)"),
+      FACECAP_LIST(std::string, evaluate_animate, strategies, 0, 0,
+                   "any of paper-area, paper-motion, fps, random, deim"),
+      FACECAP_NUM(double, evaluate_animate, noise_mm, 0, 100,
+                  "Gaussian noise on every training coordinate, mm (sigma per axis)"),
+      FACECAP_NUM(uint32_t, evaluate_animate, seed, 0, 4294967295.0,
+                  "seed of the noise and of the random strategy"),
+      FACECAP_NUM(int, evaluate_animate, rom_test_every, 0, 1e6,
+                  "every r-th range-of-motion frame held out of training (0 = none, else >= 2)"),
+      FACECAP_NUM(double, evaluate_animate, mouth_radius_mm, 0.001, 1e4,
+                  "mouth region: within this of either mouth corner, mm"),
+      FACECAP_NUM(double, evaluate_animate, eye_radius_mm, 0.001, 1e4,
+                  "eye region: within this of any eye corner, mm"),
+      FACECAP_NUM(bool, evaluate_animate, noisy_selection, 0, 0,
+                  "the selections see the noisy training frames (false: the clean ones)"),
+      FACECAP_NUM(int, evaluate_animate, animate.k, 1, 64, "weights: feature points per vertex"),
+      FACECAP_NUM(double, evaluate_animate, animate.regularization, 0, 1e6,
+                  "weights: relative ridge term"),
+      FACECAP_NUM(double, evaluate_animate, animate.stable_fraction, 0.001, 1,
+                  "weights: share of the points that carry the head pose"),
+      FACECAP_CHOICE(RbfKernel, evaluate_animate, rbf.kernel,
+                     (RK{{"biharmonic", RbfKernel::kBiharmonic},
+                        {"wendland-euclidean", RbfKernel::kWendlandEuclidean},
+                        {"wendland-geodesic", RbfKernel::kWendlandGeodesic}}),
+                     "training-free interpolant (animate/rbf.h)"),
+      FACECAP_NUM(double, evaluate_animate, rbf.support, 0.01, 100,
+                  "training-free, Wendland kernels only: support radius in mean point spacings"),
+      FACECAP_NUM(double, evaluate_animate, rbf.regularization, 0, 1,
+                  "training-free, Wendland kernels only: added to the kernel matrix's diagonal"),
+      FACECAP_NUM(bool, evaluate_animate, cut.mouth, 0, 0,
+                  "geodesics cut along the lip line (animate/geodesic_cut.h; measured worse on "
+                  "the synthetic face, docs/animate.md)"),
+      FACECAP_NUM(bool, evaluate_animate, cut.eyes, 0, 0, "geodesics cut along each lid line"),
+      FACECAP_NUM(double, evaluate_animate, deim.energy, 0.001, 1,
+                  "deim baseline: PCA modes up to this share of the energy"),
+
+      // export (animate/export_stage.h, animate/gltf_export.h)
+      FACECAP_EXPORT(std::string, formats, 0, 0, "comma-separated: c3d, pc2, glb, obj, ply"),
+      Choice<std::string>("export", "sequence",
+                          [](RunConfig& c) -> std::string& { return c.export_.sequence; },
+                          {{"reconstruct", "reconstruct"}, {"animate", "animate"}},
+                          "the tracked sequence or animate/'s reconstruction from the points"),
+      FACECAP_EXPORT(double, max_point_offset_mm, 0.001, 1e4,
+                     "c3d: a feature point this far from its vertex in every frame is of another "
+                     "mesh, mm"),
+      FACECAP_EXPORT(int, glb.frame_stride, 1, 1e6,
+                     "glb: every k-th frame (and the last) becomes a morph target"),
+      FACECAP_EXPORT(double, glb.sparse_epsilon_mm, 0, 1e4,
+                     "glb: displacements shorter than this are dropped (0 = lossless), mm"),
+      Choice<std::string>("export", "glb.up",
+                          [](RunConfig& c) -> std::string& { return c.export_.glb.up; },
+                          {{"+y", "+y"}, {"-y", "-y"}, {"+z", "+z"}},
+                          "glb: the world axis that is up"),
+      Choice<std::string>("export", "glb.interpolation",
+                          [](RunConfig& c) -> std::string& { return c.export_.glb.interpolation; },
+                          {{"linear", "linear"}, {"step", "step"}},
+                          "glb: linear blends between keys or each frame held"),
+
+      // retarget (animate/retarget.h), when a target is named or SESSION/targets/face.ply exists
+      FACECAP_NUM(std::string, retarget, target, 0, 0,
+                  "target face mesh, relative to the session (\"\" = targets/face.ply)"),
+      FACECAP_NUM(std::string, retarget, target_landmarks, 0, 0,
+                  "its landmarks.json (\"\" = targets/landmarks.json with the default target, "
+                  "else found on the mesh)"),
+      FACECAP_NUM(bool, retarget, options.nonrigid_icp, 0, 0,
+                  "refine the landmark warp onto the target surface by non-rigid ICP"),
+      FACECAP_NUM(bool, retarget, options.cut, 0, 0,
+                  "cut the target's graph along the lips and lids for its dense motion"),
+      FACECAP_NUM(double, retarget, options.max_projection, 0.001, 100,
+                  "a feature point farther than this from the target surface (x en-en) is dropped"),
+      FACECAP_NUM(double, retarget, options.rbf.support, 0.01, 100,
+                  "target's dense motion: RBF support in mean feature-point spacings"),
+      FACECAP_NUM(int, retarget, glb.frame_stride, 1, 1e6,
+                  "glb: every k-th frame (and the last) becomes a morph target"),
   };
 }
 
 #undef FACECAP_NUM
 #undef FACECAP_CHOICE
+#undef FACECAP_LIST
+#undef FACECAP_EXPORT
 
 const std::vector<KeyEntry>& Table() {
   static const std::vector<KeyEntry> table = MakeTable();
@@ -408,8 +560,16 @@ void CheckSection(const YamlConfig& yaml, const YAML::Node& node, const std::str
       c.select.range_of_motion.Check();
     }
     if (section == "evaluate") c.evaluate.Check();
+    if (section == "animate") c.animate.Check();
+    if (section == "evaluate_animate") c.evaluate_animate.Check();
+    if (section == "export") c.export_.Check();
+    if (section == "retarget") c.retarget.Check();
   } catch (const InvalidInput& e) {
-    yaml.Fail(node, section, e.what());
+    // "FILE:LINE: landmarks: frames must ..." (the stages' Check() messages may already start
+    // with their section's name: not twice).
+    std::string message = e.what();
+    if (message.rfind(section + ": ", 0) == 0) message.erase(0, section.size() + 2);
+    yaml.Fail(node, section, message);
   }
 }
 
@@ -489,9 +649,31 @@ std::vector<Block> SplitBlocks(const std::string& text) {
 
 }  // namespace
 
+void SessionExportOptions::Check() const {
+  ParseExportFormats(formats);
+  if (sequence != "reconstruct" && sequence != "animate") {
+    throw InvalidInput("export: sequence must be reconstruct or animate, not '" + sequence + "'");
+  }
+  if (!(max_point_offset_mm > 0)) {
+    throw InvalidInput("export: max_point_offset_mm must be positive, not " +
+                       FormatNumber(max_point_offset_mm));
+  }
+  glb.Check();
+}
+
+void SessionRetargetOptions::Check() const {
+  options.Check();
+  glb.Check();
+}
+
+AnimateEvaluationOptions RunAnimateEvaluationDefaults() {
+  return AnimateEvaluationOptions();
+}
+
 const std::vector<std::string>& RunConfigSections() {
-  static const std::vector<std::string> sections = {"capture", "reconstruct", "landmarks",
-                                                    "select", "evaluate"};
+  static const std::vector<std::string> sections = {
+      "capture", "reconstruct", "landmarks", "select", "evaluate", "animate", "evaluate_animate",
+      "export", "retarget"};
   return sections;
 }
 

@@ -8,6 +8,11 @@
 //   select:      SessionSelectOptions      (below; the session form of select/select_stage.h)
 //   evaluate:    ReconstructEvaluationOptions (reconstruct/evaluate_reconstruct.h), used when the
 //                session has ground truth
+//   animate:     AnimateStageOptions       (animate/animate_stage.h)
+//   evaluate_animate: AnimateEvaluationOptions (animate/evaluate_animate.h), used when the
+//                session has ground truth with ground_truth/heldout/
+//   export:      SessionExportOptions      (below; the session form of animate/export_stage.h)
+//   retarget:    SessionRetargetOptions    (below; the session form of animate/retarget.h)
 //
 // Each key of a section is one field of its Options struct, named as in the struct, nested
 // structs as nested maps (`reconstruct: {stereo: {min_depth_mm: 350}}` is
@@ -17,14 +22,17 @@
 // its range with "FILE:LINE: section.key: message", before any stage runs; then each section's
 // Options::Check() is called and its error carries the section's line.
 //
-// Sections of stages still to come (animate:, export:) are accepted by the session reader and
-// left alone here until their stage registers its keys.
+// Lists (evaluate_animate.percents, .strategies) are YAML sequences (`percents: [2, 5]`).
 #pragma once
 
 #include <functional>
 #include <string>
 #include <vector>
 
+#include "animate/animate_stage.h"
+#include "animate/evaluate_animate.h"
+#include "animate/gltf_export.h"
+#include "animate/retarget.h"
 #include "capture/capture_stage.h"
 #include "landmarks/landmarks_stage.h"
 #include "reconstruct/evaluate_reconstruct.h"
@@ -44,12 +52,49 @@ struct SessionSelectOptions {
   SessionSelectOptions() { selection.num_points = 500; }
 };
 
+// The export stage on a session: a sequence of the session and select/feature_points.json into
+// SESSION/export/ (animate/export_stage.h; the frame rate from session.yaml).
+struct SessionExportOptions {
+  // Comma-separated: c3d, pc2, glb, obj, ply (ParseExportFormats).
+  std::string formats = "c3d,pc2,glb";
+  // Which sequence: "reconstruct" (the tracked one) or "animate" (animate/'s reconstruction from
+  // the feature points).
+  std::string sequence = "reconstruct";
+  GlbOptions glb;
+  // A feature point farther than this from its vertex in every frame belongs to another mesh, mm.
+  double max_point_offset_mm = 1.0;
+  void Check() const;  // throws InvalidInput
+};
+
+// The evaluate-animate stage's defaults in a run: the evaluation's own (AnimateEvaluationOptions:
+// every strategy at N = 0.5, 1, 2 and 5 %, 0.1 mm noise, ...), the full table of `facecap evaluate
+// animate` (about 2 min on the default session, docs/run.md).
+AnimateEvaluationOptions RunAnimateEvaluationDefaults();
+
+// The retarget stage on a session: its tracked sequence, landmarks and feature points carried
+// over to another face, into SESSION/retarget/ (animate/retarget.h). It applies when `target` is
+// set or SESSION/targets/face.ply exists (what `facecap synth` writes).
+struct SessionRetargetOptions {
+  // The target mesh, relative to the session folder (or absolute); "" = targets/face.ply.
+  std::string target;
+  // Its landmarks.json, relative to the session folder (or absolute); "" = targets/landmarks.json
+  // with the default target, else the mesh-only landmark path (landmarks/mesh_landmarks.h).
+  std::string target_landmarks;
+  RetargetOptions options;
+  GlbOptions glb;
+  void Check() const;  // throws InvalidInput
+};
+
 struct RunConfig {
   CaptureOptions capture;
   ReconstructOptions reconstruct;
   LandmarksStageOptions landmarks;
   SessionSelectOptions select;
   ReconstructEvaluationOptions evaluate;
+  AnimateStageOptions animate;
+  AnimateEvaluationOptions evaluate_animate = RunAnimateEvaluationDefaults();
+  SessionExportOptions export_;  // section "export:" (a C++ keyword)
+  SessionRetargetOptions retarget;
 };
 
 // One key of the table: section ("reconstruct"), dotted key ("stereo.min_depth_mm"), comment,

@@ -13,6 +13,7 @@ add_library(facecap_capture
   session.cc
   sync.cc
   synth_session.cc
+  target_face.cc
   video.cc
 )
 target_include_directories(facecap_capture PUBLIC ${PROJECT_SOURCE_DIR})

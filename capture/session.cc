@@ -40,10 +40,10 @@ SessionConfig LoadSessionConfig(const std::string& session_or_yaml) {
   };
   if (root.IsNull()) throw InvalidInput(s.path + ": the session config is empty");
   // The stage sections (capture:, reconstruct:, ...) are the stages' options, read and checked by
-  // `facecap run` (app/run_config.h); animate: and export: are kept for the stages to come.
+  // `facecap run` (app/run_config.h).
   c.CheckKeys(root, "", {"session", "cameras", "calibration", "sync", "frames", "ground_truth",
                          "capture", "reconstruct", "landmarks", "select", "evaluate", "animate",
-                         "export"});
+                         "evaluate_animate", "export", "retarget"});
 
   s.name = yaml.parent_path().filename().string();
   if (const YAML::Node n = root["session"]) {

@@ -20,9 +20,9 @@
 //     count: 60                       optional, default: to the end of the common range
 //   ground_truth: ground_truth        optional: a folder with the synthetic rig's truth
 //
-// The stages' own sections (capture:, reconstruct:, landmarks:, select:, evaluate:; animate: and
-// export: to come) are accepted here and read by `facecap run` (app/run_config.h); any other
-// top-level key is refused with its line.
+// The stages' own sections (capture:, reconstruct:, landmarks:, select:, evaluate:, animate:,
+// evaluate_animate:, export:) are accepted here and read by `facecap run` (app/run_config.h); any
+// other top-level key is refused with its line.
 #pragma once
 
 #include <optional>

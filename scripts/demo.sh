@@ -6,8 +6,4 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
-mkdir -p demo
-if [ ! -f demo/session/session.yaml ]; then
-  build/facecap synth --config configs/synth/default.yaml --out demo/session
-fi
-build/facecap run demo/session
+build/facecap demo --out demo

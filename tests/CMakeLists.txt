@@ -104,9 +104,20 @@ facecap_add_test(export_blender_test animate/export_blender_test.cc LABELS clien
   LIBS facecap_export nlohmann_json::nlohmann_json)
 facecap_add_test(influence_test animate/influence_test.cc LIBS facecap_animate)
 facecap_add_test(rbf_test animate/rbf_test.cc LIBS facecap_animate)
+facecap_add_test(geodesic_cut_test animate/geodesic_cut_test.cc LIBS facecap_animate facecap_capture)
 facecap_add_test(evaluate_animate_test animate/evaluate_animate_test.cc
   LIBS facecap_animate facecap_capture nlohmann_json::nlohmann_json)
 add_dependencies(evaluate_animate_test facecap)
+facecap_add_test(animate_stage_test animate/animate_stage_test.cc
+  LIBS facecap_animate facecap_export facecap_capture nlohmann_json::nlohmann_json)
+add_dependencies(animate_stage_test facecap)
 facecap_add_test(run_config_test app/run_config_test.cc LIBS facecap_pipeline)
 facecap_add_test(pipeline_test app/pipeline_test.cc LIBS facecap_pipeline)
 facecap_add_test(run_cli_test app/run_cli_test.cc LIBS facecap_capture)
+facecap_add_test(stage_options_test app/stage_options_test.cc
+  LIBS facecap_pipeline nlohmann_json::nlohmann_json)
+# Retargeting (animate/retarget.h) and the target faces (capture/target_face.h); its CLI part
+# runs the facecap binary.
+facecap_add_test(retarget_test animate/retarget_test.cc
+  LIBS facecap_retarget facecap_capture facecap_reconstruct nlohmann_json::nlohmann_json)
+add_dependencies(retarget_test facecap)

@@ -133,6 +133,27 @@ TEST_F(PipelineTest, FromAndOnlyForce) {
   EXPECT_EQ(RunTable(table, dir.path()), (std::vector<S>{S::kUpToDate, S::kRan, S::kRan}));
 }
 
+TEST_F(PipelineTest, OnlyDoesNotNeedTheLaterOutputs) {
+  const auto table = Table(&fake);
+  PipelineRunOptions first;
+  first.only = "b";
+  // b needs a's output ...
+  try {
+    RunTable(table, dir.path(), first);
+    FAIL() << "expected InvalidInput";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("stage a has not run"), std::string::npos) << e.what();
+  }
+  // ... but not c's, which has never run.
+  PipelineRunOptions only_a;
+  only_a.only = "a";
+  EXPECT_EQ(RunTable(table, dir.path(), only_a),
+            (std::vector<S>{S::kRan, S::kNotRequested, S::kNotRequested}));
+  EXPECT_EQ(RunTable(table, dir.path(), first),
+            (std::vector<S>{S::kNotRequested, S::kRan, S::kNotRequested}));
+  EXPECT_EQ(fake.runs["c"], 0);
+}
+
 TEST_F(PipelineTest, FromNeedsTheEarlierOutputsAndKnownNames) {
   const auto table = Table(&fake);
   PipelineRunOptions from;

@@ -1,8 +1,9 @@
 // `facecap run` end to end on a small synthetic session (4 cameras at 640x480, 8 k vertices, a
 // 6-frame jaw drop and smile; the true rig given, so capture only synchronizes): every stage runs
-// and writes its outputs and fingerprint, the resolved config lands in session.yaml (still what
-// `facecap capture` reads), a second run skips everything, a changed select option reruns select
-// and the report only, a run killed inside landmarks resumes there, a bad config is refused with
+// and writes its outputs and fingerprint (evaluate-animate is not applicable: no held-out take),
+// the resolved config lands in session.yaml (still what `facecap capture` reads), a second run
+// skips everything, a changed select option reruns select and what reads it (animate, export,
+// the report), a changed animate option reruns animate and the report only, a run killed inside landmarks resumes there, a bad config is refused with
 // its line before any work, and the report renders in headless Chromium with no missing image.
 //
 // ctest runs every TEST in its own process and the session (synth and the chain, about 40 s) is
@@ -59,6 +60,8 @@ void Configure(const std::string& session) {
       "landmarks:\n"
       "  frames: 3\n"
       "  mesh_only_check: false\n"
+      "animate:\n"
+      "  k: 1\n"  // 3k + 1 = 4 of the 6 frames
       "select:\n"
       "  selection: {num_points: 60}\n";
   std::ofstream(session + "/session.yaml") << text;
@@ -97,15 +100,19 @@ TEST(RunCommand, ChainResumeConfigAndReport) {
   {
     SCOPED_TRACE("the first run runs every stage");
     ASSERT_EQ(Facecap("run " + s, &out), 0) << out;
-    for (const char* stage : {"capture", "reconstruct", "landmarks", "select", "evaluate",
-                              "report"}) {
+    for (const char* stage : {"capture", "reconstruct", "landmarks", "select", "animate",
+                              "evaluate", "export", "report"}) {
       EXPECT_EQ(Status(out, stage), "ran") << stage << "\n" << out;
     }
+    EXPECT_EQ(Status(out, "evaluate-animate"), "not applicable") << out;
     for (const char* f :
          {"capture/rig.yaml", "capture/sync.json", "capture/.fingerprint",
           "reconstruct/sequence.pc2", "reconstruct/.fingerprint", "landmarks/landmarks.json",
           "select/feature_points.json", "select/.fingerprint",
           "evaluation/reconstruct/evaluation.json", "evaluation/reconstruct/.fingerprint",
+          "animate/weights.bin", "animate/animate.json", "animate/sequence.pc2",
+          "animate/.fingerprint", "export/feature_points.c3d", "export/sequence.pc2",
+          "export/sequence.glb", "export/.fingerprint",
           "report/index.html", "report/rig.png", "report/cameras.png", "report/drift.png",
           "run.log"}) {
       EXPECT_TRUE(fs::exists(s + "/" + f)) << f;
@@ -125,8 +132,8 @@ TEST(RunCommand, ChainResumeConfigAndReport) {
   {
     SCOPED_TRACE("a second run skips every stage");
     ASSERT_EQ(Facecap("run " + s, &out), 0) << out;
-    for (const char* stage : {"capture", "reconstruct", "landmarks", "select", "evaluate",
-                              "report"}) {
+    for (const char* stage : {"capture", "reconstruct", "landmarks", "select", "animate",
+                              "evaluate", "export", "report"}) {
       EXPECT_EQ(Status(out, stage), "up to date") << stage << "\n" << out;
     }
     EXPECT_NE(out.find("reconstruct: up to date, skipped"), std::string::npos) << out;
@@ -142,8 +149,27 @@ TEST(RunCommand, ChainResumeConfigAndReport) {
     EXPECT_EQ(Status(out, "reconstruct"), "up to date") << out;
     EXPECT_EQ(Status(out, "landmarks"), "up to date") << out;
     EXPECT_EQ(Status(out, "select"), "ran") << out;
+    EXPECT_EQ(Status(out, "animate"), "ran") << out;
+    EXPECT_EQ(Status(out, "export"), "ran") << out;
     EXPECT_EQ(Status(out, "report"), "ran") << out;
     EXPECT_NE(out.find("select: running (options changed)"), std::string::npos) << out;
+  }
+  {
+    SCOPED_TRACE("a changed animate option reruns animate and the report");
+    std::string yaml = testing::ReadText(s + "/session.yaml");
+    const std::string from = "\n  regularization: 0.001";
+    const size_t at = yaml.find(from);
+    ASSERT_NE(at, std::string::npos) << yaml;
+    yaml.replace(at, from.size(), "\n  regularization: 0.01 ");
+    std::ofstream(s + "/session.yaml") << yaml;
+    ASSERT_EQ(Facecap("run " + s, &out), 0) << out;
+    EXPECT_EQ(Status(out, "select"), "up to date") << out;
+    EXPECT_EQ(Status(out, "animate"), "ran") << out;
+    EXPECT_EQ(Status(out, "export"), "up to date") << out;  // it exports the tracked sequence
+    EXPECT_EQ(Status(out, "report"), "ran") << out;
+    EXPECT_NE(out.find("animate: running (options changed)"), std::string::npos) << out;
+    EXPECT_NE(testing::ReadText(s + "/animate/animate.json").find("\"regularization\": 0.01"),
+              std::string::npos);
   }
   {
     SCOPED_TRACE("a run killed inside landmarks resumes there");
@@ -168,11 +194,16 @@ TEST(RunCommand, ChainResumeConfigAndReport) {
     ASSERT_EQ(Facecap("config --print-defaults", &out), 0) << out;
     EXPECT_NE(out.find("reconstruct:\n"), std::string::npos);
     EXPECT_NE(out.find("  # Poisson octree depth [1 .. 16]"), std::string::npos) << out;
+    EXPECT_NE(out.find("\nanimate:\n  k: 4 "), std::string::npos) << out;
+    EXPECT_NE(out.find("\nevaluate_animate:\n  percents: [0.5, 1, 2, 5] "), std::string::npos) << out;
+    EXPECT_NE(out.find("\nexport:\n  formats: \"c3d,pc2,glb\""), std::string::npos) << out;
   }
   {
     SCOPED_TRACE("the report renders in headless Chromium with no missing image");
     const std::string html = testing::ReadText(s + "/report/index.html");
     EXPECT_NE(html.find("<img src=\"geometry_error.png\""), std::string::npos);
+    EXPECT_NE(html.find("Animation from the feature points"), std::string::npos);
+    EXPECT_NE(html.find("<td>sequence.glb</td>"), std::string::npos);
     EXPECT_EQ(html.find("http://"), std::string::npos);  // offline: nothing from elsewhere
     EXPECT_EQ(html.find("https://"), std::string::npos);
     if (std::system("command -v chromium >/dev/null 2>&1") != 0) {

@@ -110,6 +110,50 @@ TEST(RunConfig, OutOfRangeIsRefusedWithItsLine) {
   EXPECT_NE(e3.find("block_size"), std::string::npos) << e3;
 }
 
+TEST(RunConfig, AnimateEvaluateAnimateAndExportSections) {
+  const RunConfig d = ParseRunConfig("/s/session.yaml", kSession);
+  EXPECT_EQ(d.animate.k, AnimateOptions{}.k);
+  EXPECT_EQ(d.evaluate_animate.percents, AnimateEvaluationOptions{}.percents);  // the full table
+  EXPECT_EQ(d.evaluate_animate.strategies, AnimateEvaluationOptions{}.strategies);
+  EXPECT_EQ(d.export_.formats, "c3d,pc2,glb");
+  const RunConfig c = ParseRunConfig(
+      "/s/session.yaml", std::string(kSession) +
+                             "animate: {k: 6, holdout_every: 0}\n"
+                             "evaluate_animate:\n"
+                             "  percents: [0.5, 1, 2, 5]\n"
+                             "  strategies:\n"
+                             "    - fps\n"
+                             "    - deim\n"
+                             "  rbf: {support: 3}\n"
+                             "export: {formats: \"pc2,obj\", sequence: animate, glb: {up: -y}}\n");
+  EXPECT_EQ(c.animate.k, 6);
+  EXPECT_EQ(c.animate.holdout_every, 0);
+  EXPECT_EQ(c.evaluate_animate.percents, (std::vector<double>{0.5, 1, 2, 5}));
+  EXPECT_EQ(c.evaluate_animate.strategies, (std::vector<std::string>{"fps", "deim"}));
+  EXPECT_EQ(c.evaluate_animate.rbf.support, 3.0);
+  EXPECT_EQ(c.export_.formats, "pc2,obj");
+  EXPECT_EQ(c.export_.sequence, "animate");
+  EXPECT_EQ(c.export_.glb.up, "-y");
+  const std::string e = ErrorOf(std::string(kSession) + "animate:\n  kk: 3\n");
+  EXPECT_NE(e.find("/s/session.yaml:10: animate.kk: unknown key"), std::string::npos) << e;
+  const std::string e2 =
+      ErrorOf(std::string(kSession) + "evaluate_animate:\n  percents: [2, 500]\n");
+  EXPECT_NE(e2.find(":10: evaluate_animate.percents[1]: must be 0.001 .. 100, got 500"),
+            std::string::npos)
+      << e2;
+  const std::string e3 = ErrorOf(std::string(kSession) + "evaluate_animate:\n  percents: 2\n");
+  EXPECT_NE(e3.find("evaluate_animate.percents: expected a list"), std::string::npos) << e3;
+  // What only Check() knows: a strategy name, an export format, holdout_every = 1.
+  const std::string e4 =
+      ErrorOf(std::string(kSession) + "evaluate_animate:\n  strategies: [magic]\n");
+  EXPECT_NE(e4.find(":9: evaluate_animate:"), std::string::npos) << e4;
+  EXPECT_NE(e4.find("unknown strategy 'magic'"), std::string::npos) << e4;
+  const std::string e5 = ErrorOf(std::string(kSession) + "export:\n  formats: c3d,fbx\n");
+  EXPECT_NE(e5.find("unknown export format 'fbx'"), std::string::npos) << e5;
+  const std::string e6 = ErrorOf(std::string(kSession) + "animate:\n  holdout_every: 1\n");
+  EXPECT_NE(e6.find("holdout_every must be 0"), std::string::npos) << e6;
+}
+
 TEST(RunConfig, EveryKeyIsPrintedWithItsCommentAndReadsBack) {
   const std::string yaml = RunConfigYaml(RunConfig{}, true);
   std::set<std::string> names;
