@@ -54,16 +54,6 @@ void AnimateJob::Check() const {
 
 namespace {
 
-// The PC2 header's start frame (0 when the file has none that is finite).
-float Pc2StartFrame(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  char header[32];
-  if (!in.read(header, 32)) return 0.0f;
-  float start = 0;
-  std::memcpy(&start, header + 20, 4);
-  return std::isfinite(start) ? start : 0.0f;
-}
-
 void RequireInput(const std::string& path, const std::string& what, const std::string& stage) {
   if (!FileExists(path)) {
     throw IoError("animate needs " + what + ": " + path + " does not exist (" + stage +
@@ -270,12 +260,12 @@ AnimateResult RunAnimate(const AnimateJob& job) {
                           " triangles): another capture must be tracked into the same mesh");
     }
     trajectories = SampleTrajectories(other, vertices);
-    r.start_frame = job.cache.empty() ? 0.0f : Pc2StartFrame(job.cache);
+    r.start_frame = job.cache.empty() ? 0.0f : ReadPc2StartFrame(job.cache);
   } else {
     r.source = "tracked";
     r.source_path = cache_path;
     trajectories = SampleTrajectories(tracked, vertices);
-    r.start_frame = Pc2StartFrame(cache_path);
+    r.start_frame = ReadPc2StartFrame(cache_path);
   }
   r.frames = trajectories.num_frames();
   r.frame_rate = trajectories.sample_rate;

@@ -48,16 +48,6 @@ std::optional<double> SessionRate(const std::string& session) {
   return fps;
 }
 
-// The PC2 header's start frame (the synchronized frame of the sequence's frame 0).
-float Pc2StartFrame(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  char header[32];
-  if (!in.read(header, 32)) return 0.0f;
-  float start = 0;
-  std::memcpy(&start, header + 20, 4);
-  return std::isfinite(start) ? start : 0.0f;
-}
-
 }  // namespace
 
 std::vector<std::string> ParseExportFormats(const std::string& text) {
@@ -155,7 +145,7 @@ ExportResult RunExport(const ExportJob& job) {
   ExportResult result;
   result.num_frames = sequence.num_frames();
   result.num_vertices = sequence.num_vertices();
-  if (!cache_path.empty()) result.start_frame = Pc2StartFrame(cache_path);
+  if (!cache_path.empty()) result.start_frame = ReadPc2StartFrame(cache_path);
 
   if (job.frames_per_second) {
     result.frames_per_second = *job.frames_per_second;

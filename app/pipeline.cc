@@ -178,7 +178,7 @@ std::string PipelineReport::ToText() const {
   std::ostringstream out;
   for (const StageOutcome& s : stages) {
     char line[256];
-    std::snprintf(line, sizeof line, "  %-12s %-15s %8s  %s\n", s.name.c_str(),
+    std::snprintf(line, sizeof line, "  %-16s %-15s %8s  %s\n", s.name.c_str(),
                   StatusWord(s.status),
                   s.status == StageOutcome::Status::kRan ? (FormatFixed(s.seconds, 1) + " s").c_str()
                                                          : "",

@@ -158,6 +158,15 @@ PointCache ReadPc2(const std::string& path) {
   return cache;
 }
 
+float ReadPc2StartFrame(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  char header[32];
+  if (!in.read(header, 32)) return 0.0f;
+  float start = 0;
+  std::memcpy(&start, header + 20, 4);
+  return std::isfinite(start) ? start : 0.0f;
+}
+
 void WritePc2(const std::string& path, const PointCache& cache) {
   if (cache.xyz.size() != size_t(cache.num_points) * cache.num_samples * 3) {
     throw InvalidInput("cannot write " + path + ": point cache data does not match its header");

@@ -60,6 +60,8 @@ struct PointCache {
 
 // Throws IoError (missing, truncated) or InvalidInput (bad header, non-finite values).
 PointCache ReadPc2(const std::string& path);
+// The header's start frame alone (0 when the file cannot be read or holds a non-finite one).
+float ReadPc2StartFrame(const std::string& path);
 // Writes atomically; throws IoError.
 void WritePc2(const std::string& path, const PointCache& cache);
 // start_frame: the PC2 header's start frame (e.g. the first synchronized frame of a take).
