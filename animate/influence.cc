@@ -206,21 +206,7 @@ InfluenceWeights TrainInfluenceWeights(const Mesh& topology,
   // Head pose: a robust fit of all feature points first, then the stable ones, twice.
   const PositionsD& rest = trajectories.frames[0];
   std::vector<RigidTransform> poses(frames);
-  for (int f = 0; f < frames; ++f) {
-    RigidTransform t = FitRigid(trajectories.frames[f], rest);
-    std::vector<double> r(n);
-    for (int i = 0; i < n; ++i) {
-      r[i] = (t.Apply(trajectories.frames[f].row(i).transpose()) - rest.row(i).transpose()).norm();
-    }
-    std::vector<double> sorted = r;
-    std::nth_element(sorted.begin(), sorted.begin() + n / 2, sorted.end());
-    if (sorted[n / 2] > 0) {
-      Eigen::VectorXd w(n);
-      for (int i = 0; i < n; ++i) w[i] = 1.0 / (1.0 + std::pow(r[i] / sorted[n / 2], 2));
-      t = FitRigid(trajectories.frames[f], rest, w);
-    }
-    poses[f] = t;
-  }
+  for (int f = 0; f < frames; ++f) poses[f] = FitRigidRobust(trajectories.frames[f], rest);
   Eigen::VectorXd stable;
   for (int pass = 0; pass < 2; ++pass) {
     stable = StableWeights(MotionRms(trajectories.frames, poses), options.stable_fraction);

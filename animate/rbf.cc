@@ -368,18 +368,7 @@ std::vector<PositionsD> RbfInterpolator::ReconstructFrames(
   tbb::parallel_for(0, count, [&](int f) {
     const PositionsD& features = frames[f];
     // Robust head pose: uniform, then down-weighting what deforms.
-    RigidTransform pose = FitRigid(features, m.rest_features);
-    std::vector<double> r(m.n);
-    for (int i = 0; i < m.n; ++i) {
-      r[i] = (pose.Apply(features.row(i).transpose()) - m.rest_features.row(i).transpose()).norm();
-    }
-    std::vector<double> sorted = r;
-    std::nth_element(sorted.begin(), sorted.begin() + m.n / 2, sorted.end());
-    if (sorted[m.n / 2] > 0) {
-      Eigen::VectorXd w(m.n);
-      for (int i = 0; i < m.n; ++i) w[i] = 1.0 / (1.0 + std::pow(r[i] / sorted[m.n / 2], 2));
-      pose = FitRigid(features, m.rest_features, w);
-    }
+    const RigidTransform pose = FitRigidRobust(features, m.rest_features);
     poses[f].back = pose.Inverse();
     poses[f].displacement.resize(m.n, 3);
     for (int i = 0; i < m.n; ++i) {

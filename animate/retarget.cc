@@ -122,24 +122,6 @@ Similarity FitSimilarity(const PositionsD& from, const PositionsD& to) {
   return s;
 }
 
-// Robust rigid pose of `points` onto `rest` (the rbf.h rule: uniform, then Cauchy-like weights).
-RigidTransform RobustPose(const PositionsD& points, const PositionsD& rest) {
-  Eigen::VectorXd w = Eigen::VectorXd::Ones(points.rows());
-  RigidTransform pose = FeaturePose(points, rest, w);
-  for (int pass = 0; pass < 2; ++pass) {
-    Eigen::VectorXd r(points.rows());
-    for (int i = 0; i < points.rows(); ++i) {
-      r[i] = (pose.Apply(Row(points, i)) - Row(rest, i)).norm();
-    }
-    std::vector<double> sorted(r.data(), r.data() + r.size());
-    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-    const double median = std::max(sorted[sorted.size() / 2], 1e-12);
-    for (int i = 0; i < points.rows(); ++i) w[i] = 1.0 / (1.0 + std::pow(r[i] / median, 2));
-    pose = FeaturePose(points, rest, w);
-  }
-  return pose;
-}
-
 std::string Names(const std::vector<std::string>& names) {
   std::string s;
   for (size_t i = 0; i < names.size(); ++i) s += (i ? ", " : "") + names[i];
@@ -437,7 +419,8 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
         x.row(i) = frame.row(result.source_feature_vertices[i]).cast<double>();
       }
       // Source frame f -> its neutral head pose, and back (H = pose^-1).
-      const RigidTransform to_rest = f == 0 ? RigidTransform() : RobustPose(x, source_features_rest);
+      const RigidTransform to_rest =
+          f == 0 ? RigidTransform() : FitRigidRobust(x, source_features_rest, 2);
       const RigidTransform head = to_rest.Inverse();
       // The head motion on the target: S H S^-1 (rotation conjugated, translation scaled).
       RigidTransform target_head;

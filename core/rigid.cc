@@ -1,6 +1,9 @@
 #include "core/rigid.h"
 
 #include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
+#include <vector>
 
 #include "core/error.h"
 
@@ -36,6 +39,25 @@ RigidTransform FitRigid(const PositionsD& from, const PositionsD& to,
   t.rotation = svd.matrixV() * correction * svd.matrixU().transpose();
   t.translation = to_mean.transpose() - t.rotation * from_mean.transpose();
   return t;
+}
+
+RigidTransform FitRigidRobust(const PositionsD& from, const PositionsD& to, int passes) {
+  RigidTransform pose = FitRigid(from, to);
+  const Eigen::Index n = from.rows();
+  for (int pass = 0; pass < passes; ++pass) {
+    std::vector<double> r(n);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      r[i] = (pose.Apply(from.row(i).transpose()) - to.row(i).transpose()).norm();
+    }
+    std::vector<double> sorted = r;
+    std::nth_element(sorted.begin(), sorted.begin() + n / 2, sorted.end());
+    const double median = sorted[n / 2];
+    if (!(median > 0)) break;
+    Eigen::VectorXd w(n);
+    for (Eigen::Index i = 0; i < n; ++i) w[i] = 1.0 / (1.0 + std::pow(r[i] / median, 2));
+    pose = FitRigid(from, to, w);
+  }
+  return pose;
 }
 
 }  // namespace facecap

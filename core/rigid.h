@@ -22,4 +22,9 @@ struct RigidTransform {
 RigidTransform FitRigid(const PositionsD& from, const PositionsD& to,
                         const Eigen::VectorXd& weights = Eigen::VectorXd());
 
+// A rigid fit that down-weights what deforms: the uniform fit, then `passes` refits with
+// w_i = 1 / (1 + (r_i / median r)^2), r_i the residuals of the previous fit (a median of 0 keeps
+// the previous fit). Throws as FitRigid.
+RigidTransform FitRigidRobust(const PositionsD& from, const PositionsD& to, int passes = 1);
+
 }  // namespace facecap
