@@ -14,8 +14,8 @@ namespace facecap {
 
 int RunLandmarksCommand(int argc, char** argv) {
   CLI::App app(
-      "Find the inner eye corners (endocanthion left/right), outer eye corners, nose tip and mouth "
-      "corners and the scale. With SESSION: dlib's 68-point model in every camera on a few frames, "
+      "Find the inner eye corners (endocanthion left/right), outer eye corners, nose tip, mouth "
+      "corners, lips' and lids' middles and the scale. With SESSION: dlib's 68-point model in every camera on a few frames, "
       "triangulated and snapped onto SESSION/reconstruct/sequence.ply/.pc2; writes "
       "SESSION/landmarks/ (landmarks.json, landmarks.png, report.json). With --mesh: from the "
       "mesh's shape alone (any pose and scale); writes --out. With SESSION: " +

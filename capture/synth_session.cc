@@ -324,6 +324,10 @@ const std::vector<std::pair<std::string, int>>& SynthCanonicalLandmarks() {
       {"labiale_superius", 0},
       {"labiale_inferius", 17},
       {"gnathion", 152},
+      {"palpebrale_superius_left", 386},
+      {"palpebrale_inferius_left", 374},
+      {"palpebrale_superius_right", 159},
+      {"palpebrale_inferius_right", 145},
   };
   return landmarks;
 }

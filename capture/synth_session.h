@@ -110,7 +110,9 @@ SynthOptions LoadSynthConfig(const std::string& path, const SynthOptions& defaul
 
 // The ground-truth landmarks (ground_truth/landmarks.json): anthropometric name and canonical
 // vertex id (MediaPipe's numbering; "left" is the face's own left, at +x): endocanthion,
-// exocanthion, pronasale, subnasale, sellion, cheilion, labiale superius / inferius, gnathion.
+// exocanthion, pronasale, subnasale, sellion, cheilion, labiale superius / inferius, gnathion,
+// palpebrale superius / inferius (the middle of the upper / lower lid margin; 386 / 374 on the
+// left, 159 / 145 on the right).
 const std::vector<std::pair<std::string, int>>& SynthCanonicalLandmarks();
 
 // Where each take's camera starts recording (s_c above) for a seed; all 0 without a flash.

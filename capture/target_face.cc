@@ -73,10 +73,6 @@ void TargetFaceOptions::Check() const {
 const std::vector<std::pair<std::string, int>>& TargetFaceLandmarks() {
   static const std::vector<std::pair<std::string, int>> landmarks = [] {
     std::vector<std::pair<std::string, int>> l = SynthCanonicalLandmarks();
-    l.push_back({"palpebrale_superius_left", 386});
-    l.push_back({"palpebrale_inferius_left", 374});
-    l.push_back({"palpebrale_superius_right", CanonicalMirror(386)});
-    l.push_back({"palpebrale_inferius_right", CanonicalMirror(374)});
     l.push_back({"alar_curvature_left", kAlarLeft});
     l.push_back({"alar_curvature_right", kAlarRight});
     return l;

@@ -76,9 +76,8 @@ struct FaceProportions {
 };
 
 // The landmarks a target face knows: SynthCanonicalLandmarks() (endocanthion, exocanthion,
-// pronasale, subnasale, sellion, cheilion, labiale superius / inferius, gnathion) plus
-// palpebrale superius / inferius (the middle of the upper / lower lid margin, canonical 386 / 374
-// on the left, 159 / 145 on the right) and alar curvature points (the nose wing's junction with
+// pronasale, subnasale, sellion, cheilion, labiale superius / inferius, gnathion, palpebrale
+// superius / inferius) plus alar curvature points (the nose wing's junction with
 // the cheek, 358 / 129) as "alar_curvature_left/right". Name and canonical vertex id.
 const std::vector<std::pair<std::string, int>>& TargetFaceLandmarks();
 

@@ -14,17 +14,17 @@
 
 namespace facecap {
 
-int Ibug68Index(const std::string& name) {
+const Named68Point* FindNamed68Point(const std::string& name) {
   for (const Named68Point& p : kNamed68Points) {
-    if (name == p.name) return p.index;
+    if (name == p.name) return &p;
   }
-  return -1;
+  return nullptr;
 }
 
 Eigen::Vector2d FaceDetection2d::Point(const std::string& name) const {
-  const int index = Ibug68Index(name);
-  if (index < 0) throw InvalidInput("'" + name + "' is not one of the named 68-point landmarks");
-  return points[index];
+  const Named68Point* p = FindNamed68Point(name);
+  if (!p) throw InvalidInput("'" + name + "' is not one of the named 68-point landmarks");
+  return NamedPosition(points, *p);
 }
 
 void FaceDetectorOptions::Check() const {

@@ -7,12 +7,15 @@
 // shows the subject's right on the viewer's left):
 //   36 exocanthion_right   39 endocanthion_right   42 endocanthion_left   45 exocanthion_left
 //   30 pronasale (nose tip)   48 cheilion_right   54 cheilion_left
+//   51 labiale_superius   57 labiale_inferius (the lips' outer contour on the mid-line)
+//   palpebrale superius / inferius (the middle of the upper / lower lid margin): the midpoint of
+//   37-38 / 40-41 (right eye) and 43-44 / 46-47 (left eye)
 // dlib's own predictor rounds its points to whole pixels; this one runs the same cascade of trees
 // and keeps the sub-pixel result (within 0.5 px of dlib's, measured in the tests).
 //
 // Measured (tests/landmarks/face_detector_test.cc): the sub-pixel points are within 0.5 px of
 // dlib's rounded ones (2924 points); on Debian's annotated photographs (43 faces 37-80 px wide,
-// upsample 1) every face is found and the named points lie 0.55 px from the annotations on
+// upsample 1) every face is found and the named points lie 0.53 px from the annotations on
 // average; on a render of the canonical face (front camera of the synthetic rig, 640x480, 1 px =
 // 0.6 mm at the face) the inner eye corners are 1.3 / 2.1 px from the true ones and the nose
 // tip 5.9 px (dlib puts point 30 lower on the nose than MediaPipe's vertex 4); at 35 degrees
@@ -35,19 +38,31 @@ namespace facecap {
 // The landmarks facecap uses out of the 68, with their anthropometric names.
 struct Named68Point {
   int index;         // 0-based iBUG index
+  int second;        // -1, or a second index: the landmark is the midpoint of the two
   const char* name;  // anthropometric name (landmarks.json)
 };
-inline constexpr std::array<Named68Point, 7> kNamed68Points = {{
-    {39, "endocanthion_right"},
-    {42, "endocanthion_left"},
-    {36, "exocanthion_right"},
-    {45, "exocanthion_left"},
-    {30, "pronasale"},
-    {48, "cheilion_right"},
-    {54, "cheilion_left"},
+inline constexpr std::array<Named68Point, 13> kNamed68Points = {{
+    {39, -1, "endocanthion_right"},
+    {42, -1, "endocanthion_left"},
+    {36, -1, "exocanthion_right"},
+    {45, -1, "exocanthion_left"},
+    {30, -1, "pronasale"},
+    {48, -1, "cheilion_right"},
+    {54, -1, "cheilion_left"},
+    {51, -1, "labiale_superius"},
+    {57, -1, "labiale_inferius"},
+    {37, 38, "palpebrale_superius_right"},
+    {40, 41, "palpebrale_inferius_right"},
+    {43, 44, "palpebrale_superius_left"},
+    {46, 47, "palpebrale_inferius_left"},
 }};
-// The iBUG index of a name of kNamed68Points; -1 when it is not one of them.
-int Ibug68Index(const std::string& name);
+// The entry of kNamed68Points called `name`; nullptr when there is none.
+const Named68Point* FindNamed68Point(const std::string& name);
+// A named landmark among 68 points: the point, or the midpoint of its two.
+inline Eigen::Vector2d NamedPosition(const std::array<Eigen::Vector2d, 68>& points,
+                                     const Named68Point& p) {
+  return p.second < 0 ? points[p.index] : 0.5 * (points[p.index] + points[p.second]);
+}
 
 // Where Debian's libdlib-data installs the 68-point model.
 inline constexpr const char* kDefaultShapeModelPath =

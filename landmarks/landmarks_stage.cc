@@ -69,6 +69,7 @@ Rgb ColourOf(const std::string& name) {
   if (name.rfind("endocanthion", 0) == 0) return {230, 40, 40};
   if (name.rfind("exocanthion", 0) == 0) return {255, 150, 0};
   if (name == "pronasale") return {40, 200, 60};
+  if (name.rfind("palpebrale", 0) == 0) return {230, 60, 230};
   return {60, 120, 255};
 }
 
@@ -223,9 +224,8 @@ LandmarksStageResult RunLandmarksStage(const std::string& session_dir,
     }
   }
 
-  const std::vector<std::string> names = {
-      "endocanthion_left", "endocanthion_right", "exocanthion_left", "exocanthion_right",
-      "pronasale",         "cheilion_left",      "cheilion_right"};
+  std::vector<std::string> names;
+  for (const Named68Point& p : kNamed68Points) names.push_back(p.name);
   std::vector<std::string> failures;
   r.landmarks =
       TriangulateLandmarks(rig, sequence, detections, names, options.multiview, &failures);

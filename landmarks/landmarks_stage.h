@@ -12,8 +12,10 @@
 // whose box holds the projection of the tracked mesh's centre), triangulates, snaps and fuses
 // them (multiview_landmarks.h), and writes SESSION/landmarks/ as a whole (a temporary folder
 // renamed when complete):
-//   landmarks.json   endocanthion, exocanthion, pronasale, cheilion (vertex of the tracked mesh,
-//                    its frame-0 position, mm) and mm_per_unit 1 (the rig is in millimetres)
+//   landmarks.json   endocanthion, exocanthion, pronasale, cheilion, labiale superius /
+//                    inferius, palpebrale superius / inferius (kNamed68Points; vertex of the
+//                    tracked mesh, its frame-0 position, mm) and mm_per_unit 1 (the rig is in
+//                    millimetres); a landmark whose frames disagree is left out with a warning
 //   landmarks.png    the detections drawn on the image of the camera that saw the face best
 //   report.json      per landmark: frames used / rejected, spread, views, residual; the measured
 //                    intercanthal width; the faces found per camera; the distance of the
@@ -26,7 +28,9 @@
 // 4 cameras at 640x480, 50 k vertices, the range of motion; 6 frames, 11 s) endocanthion error
 // left / right 0.75 / 0.95 mm (surface point; 0.58 / 0.97 mm with 12 frames), intercanthal width
 // 37.33 mm against the true 37.32 mm; exocanthion 2.4 / 1.0, pronasale 3.3, cheilion 0.4 / 2.1
-// mm; the same with MJPG video and seed 7: 0.32 / 0.17 mm (width 37.68 mm, true 37.30 mm). The
+// mm (the lips and lids, added later, on the test session: labiale 1.8 / 2.7 mm, palpebrale
+// 0.9-2.1 mm; on the default session both labiale are left out, their frames disagreeing by more
+// than 1.5 mm as the lips move); the same with MJPG video and seed 7: 0.32 / 0.17 mm (width 37.68 mm, true 37.30 mm). The
 // test session (3 cameras, 20 k vertices, 6 frames of a jaw drop;
 // tests/landmarks/landmarks_stage_test.cc) 0.48 / 0.78 mm, width 38.5 mm against 37.3. In the
 // default session both corners come out 0.5-0.9 mm too high (+y): where dlib's model puts the

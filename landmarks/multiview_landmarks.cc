@@ -157,11 +157,11 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
                                                    const MultiViewLandmarkOptions& options,
                                                    std::vector<std::string>* failures) {
   options.Check();
-  std::vector<int> indices;
+  std::vector<Named68Point> named;
   for (const std::string& name : names) {
-    const int index = Ibug68Index(name);
-    if (index < 0) throw InvalidInput("multi-view landmarks: unknown landmark '" + name + "'");
-    indices.push_back(index);
+    const Named68Point* p = FindNamed68Point(name);
+    if (!p) throw InvalidInput("multi-view landmarks: unknown landmark '" + name + "'");
+    named.push_back(*p);
   }
   for (const FrameDetections& f : detections) {
     if (f.views.size() != rig.cameras.size()) {
@@ -196,7 +196,7 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
       std::vector<PointObservation> observations;
       for (size_t c = 0; c < f.views.size(); ++c) {
         if (f.views[c] && !excluded[c]) {
-          observations.push_back({int(c), f.views[c]->points[indices[l]]});
+          observations.push_back({int(c), NamedPosition(f.views[c]->points, named[l])});
         }
       }
       if (static_cast<int>(observations.size()) < options.triangulation.min_views) {
@@ -332,7 +332,7 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
         }
         const Eigen::Vector2d px = rig.cameras[c].Project(x);
         if (px.allFinite()) {
-          residuals.push_back((px - detections[i].views[c]->points[indices[l]]).norm());
+          residuals.push_back((px - NamedPosition(detections[i].views[c]->points, named[l])).norm());
         }
       }
       if (!residuals.empty()) bias[c] = Median(residuals);

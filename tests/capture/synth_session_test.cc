@@ -326,6 +326,20 @@ TEST(SynthLandmarksTest, CanonicalIdsAreTheAnthropometricLandmarks) {
     EXPECT_GT(side * ch.x(), 18.0);
     EXPECT_LT(ch.y(), p("subnasale").y() - 10);
     EXPECT_GT(ch.y(), p("gnathion").y() + 15);
+    // The lid margins' middles: between the eye's corners, the upper above the lower, each the
+    // mirror of the other side's.
+    const Eigen::Vector3d ps = p("palpebrale_superius" + s), pi = p("palpebrale_inferius" + s);
+    for (const Eigen::Vector3d& lid : {ps, pi}) {
+      EXPECT_GT(side * lid.x(), side * en.x() + 5) << "palpebrale" << s;
+      EXPECT_LT(side * lid.x(), side * ex.x() - 5) << "palpebrale" << s;
+    }
+    EXPECT_GT(ps.y(), pi.y() + 2) << "palpebrale" << s << ": the upper lid above the lower";
+    EXPECT_NEAR(std::abs(ps.x() - pi.x()), 0.0, 3.0) << "palpebrale" << s;
+    if (side < 0) {
+      const Eigen::Vector3d mirror = p("palpebrale_superius_left");
+      EXPECT_NEAR(ps.x(), -mirror.x(), 0.5);
+      EXPECT_NEAR(ps.y(), mirror.y(), 0.5);
+    }
   }
   EXPECT_NEAR(p("pronasale").z(), max_z, 1.0) << "the nose tip is the most prominent point";
   EXPECT_NEAR(p("gnathion").y(), min_y, 2.0) << "gnathion is the lowest point of the chin";

@@ -166,15 +166,17 @@ TEST(FaceDetectorTest, DetectorFindsTheAnnotatedFacesAndTheirNamedPoints) {
       if (!match) continue;
       ++found;
       EXPECT_GT(match->score, 0.0);
-      // Errors relative to the face's size: the eye corners, nose tip and mouth corners of a
-      // face 37-80 px wide.
+      // Errors relative to the face's size: the eye corners, lids, nose tip, mouth corners and
+      // lips of a face 37-80 px wide.
       for (const Named68Point& p : kNamed68Points) {
-        const double error_px = (match->points[p.index] - face.parts[p.index]).norm();
+        const Eigen::Vector2d annotated_point =
+            p.second < 0 ? face.parts[p.index] : 0.5 * (face.parts[p.index] + face.parts[p.second]);
+        const double error_px = (NamedPosition(match->points, p) - annotated_point).norm();
         const double relative = error_px / face.box_size.x();
         sum += error_px;
         worst = std::max(worst, relative);
         ++points;
-        // Measured: at most 0.099 of the width (one point of one face); mean 0.55 px.
+        // Measured: at most 0.099 of the width (one point of one face); mean 0.53 px.
         EXPECT_LT(error_px, 0.15 * face.box_size.x())
             << annotated.file << " point " << p.name << ": " << error_px << " px";
       }
