@@ -394,7 +394,7 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
     const Eigen::Vector3d ns = similarity.rotation * Row(source_normals, s);
     const Eigen::Vector3d nt = Row(target_normals, t);
     Eigen::Matrix3d align = Eigen::Matrix3d::Identity();
-    if (ns.norm() > 0.5 && nt.norm() > 0.5) {
+    if (options.align_normals && ns.norm() > 0.5 && nt.norm() > 0.5) {
       align = Eigen::Quaterniond::FromTwoVectors(ns, nt).toRotationMatrix();
     }
     const double scale = regions.At(Row(target_rest, t));
@@ -548,8 +548,12 @@ std::string RetargetResult::ToText() const {
       << "\n";
   for (const RetargetMeasure& m : measures) {
     out << "  " << m.name << ": peak frame " << m.source_peak_frame << " -> "
-        << m.target_peak_frame << ", change " << FormatFixed(m.source_change, 2) << " -> "
-        << FormatFixed(m.target_change, 2) << " (expected ratio " << FormatFixed(m.expected_ratio, 3)
+        << m.target_peak_frame << ", distance " << FormatFixed(m.source_distance.front(), 2)
+        << " -> " << FormatFixed(m.source_distance[m.source_peak_frame], 2) << " on the source, "
+        << FormatFixed(m.target_distance.front(), 2) << " -> "
+        << FormatFixed(m.target_distance[m.target_peak_frame], 2) << " on the target, change "
+        << FormatFixed(m.source_change, 2) << " -> " << FormatFixed(m.target_change, 2)
+        << " (expected ratio " << FormatFixed(m.expected_ratio, 3)
         << ", agreement " << FormatFixed(m.agreement, 3) << ")"
         << (m.peaks_agree ? (m.source_peak_frame == m.target_peak_frame ? "" : ", peaks on a plateau")
                           : ", PEAKS DIFFER")
@@ -747,6 +751,7 @@ RetargetResult RunRetarget(const RetargetJob& job) {
     }
     j["measures"] = measures;
     j["options"] = {{"nonrigid_icp", job.options.nonrigid_icp},
+                    {"align_normals", job.options.align_normals},
                     {"eye_inner", job.options.eye_inner},
                     {"eye_outer", job.options.eye_outer},
                     {"mouth_inner", job.options.mouth_inner},

@@ -15,10 +15,9 @@
 //   2. Head motion. Per source frame, the rigid pose of the feature points onto frame 0 (robust
 //      weighted Kabsch: uniform, then w = 1 / (1 + (r / median r)^2), twice) is removed; the
 //      displacements left are the expression.
-//   3. Transfer. Each feature point's displacement is turned into the target's local frame: the
-//      similarity's rotation, then the smallest rotation that takes the source's vertex normal so
-//      rotated onto the target's vertex normal (so normal motion stays normal and tangential motion
-//      tangential, with tangent directions aligned through the landmark rotation), and scaled by
+//   3. Transfer. Each feature point's displacement is turned into the target's frame by the
+//      similarity's rotation (with `align_normals`, then by the smallest rotation that takes the
+//      source's vertex normal so rotated onto the target's vertex normal), and scaled by
 //      the region's anthropometric ratio target/source: the eyes by the intercanthal width (en-en),
 //      the mouth by the mouth width (ch-ch; the face's ratio when a face lacks the cheilia), the
 //      nose by the nose length (pronasale to the inner corners' midpoint; times the nose width
@@ -57,6 +56,13 @@ struct RetargetOptions {
   // is 2.69 mm RMS without, 0.84 mm with it (the warp alone leaves the points 4.3 mm RMS off the
   // target surface), so on by default.
   bool nonrigid_icp = true;
+  // Turn each displacement by the rotation between the source's and the target's vertex normals
+  // after the landmark rotation. Measured off by default (docs/retarget.md): it turns the lid
+  // margins' motion, where the normals change fastest, out of the closing direction. Eye closure
+  // agreement with / without: test 0.907 / 0.948 and 0.927 / 0.968, default session 1.006 / 0.996
+  // and 0.907 / 0.959 (mouth 1.000 / 0.996 and 1.016 / 1.009); normals averaged over 2-16 mm
+  // first did not close the gap (0.913-0.935).
+  bool align_normals = false;
   // Region radii (inner: full region ratio; outer: none), relative to the target's intercanthal
   // width (eyes, nose) or mouth width (mouth). Eye regions are centred at the eye (midpoint of
   // endocanthion and exocanthion, or 0.7 en-en outside the inner corner without exocanthia),

@@ -33,10 +33,12 @@ namespace {
 namespace fs = std::filesystem;
 
 // The names the landmarks stage writes for a session (landmarks/landmarks_stage.cc).
-const char* const kSessionLandmarks[] = {"endocanthion_left", "endocanthion_right",
-                                         "exocanthion_left",  "exocanthion_right",
-                                         "pronasale",         "cheilion_left",
-                                         "cheilion_right"};
+const char* const kSessionLandmarks[] = {
+    "endocanthion_left",        "endocanthion_right",        "exocanthion_left",
+    "exocanthion_right",        "pronasale",                 "cheilion_left",
+    "cheilion_right",           "labiale_superius",          "labiale_inferius",
+    "palpebrale_superius_right", "palpebrale_inferius_right", "palpebrale_superius_left",
+    "palpebrale_inferius_left"};
 
 // 24 frames: the jaw opens to its peak at frame 6, both eyes close to their peak at frame 16.
 Timeline JawAndEyes() {
