@@ -22,6 +22,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc)
 add_library(facecap_animate
   evaluate_animate.cc
   geodesic_cut.cc
+  greedy_placement.cc
   influence.cc
   rbf.cc
   sensor_placement.cc

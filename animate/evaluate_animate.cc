@@ -29,9 +29,12 @@ using nlohmann::json;
 
 namespace {
 
-const char* const kStrategies[] = {"paper-area", "paper-motion", "fps", "random", "deim"};
+const char* const kStrategies[] = {"paper-area", "paper-motion", "rom-greedy",
+                                   "fps",        "random",       "deim"};
 
-bool IsFacecapStrategy(const std::string& s) { return s == "paper-area" || s == "paper-motion"; }
+bool IsFacecapStrategy(const std::string& s) {
+  return s == "paper-area" || s == "paper-motion" || s == "rom-greedy";
+}
 
 }  // namespace
 
@@ -40,6 +43,7 @@ void AnimateEvaluationOptions::Check() const {
   rbf.Check();
   cut.Check();
   deim.Check();
+  greedy.Check();
   analysis.Check();
   range_of_motion.Check();
   if (percents.empty()) throw InvalidInput("evaluate animate: no point counts (percents)");
@@ -53,7 +57,7 @@ void AnimateEvaluationOptions::Check() const {
   for (const auto& s : strategies) {
     if (std::find(std::begin(kStrategies), std::end(kStrategies), s) == std::end(kStrategies)) {
       throw InvalidInput("evaluate animate: unknown strategy '" + s +
-                         "' (choose paper-area, paper-motion, fps, random, deim)");
+                         "' (choose paper-area, paper-motion, rom-greedy, fps, random, deim)");
     }
   }
   if (!(noise_mm >= 0) || !std::isfinite(noise_mm)) {
@@ -238,8 +242,9 @@ void AddGoalsAndFindings(AnimateEvaluation* e) {
         {"training-free " + fr->strategy + " / best baseline (" + br->strategy + "), N = 2 %",
          ratio, 0.8, ratio <= 0.8, "x"});
   }
-  // Plain findings: does the paper's own strategy (area quotas) beat every baseline?
-  for (const std::string strategy : {"paper-area", "paper-motion"}) {
+  // Plain findings: does the paper's own strategy (area quotas) beat every baseline? And
+  // facecap's other layouts.
+  for (const std::string strategy : {"paper-area", "paper-motion", "rom-greedy"}) {
     for (const double p : e->options.percents) {
       const AnimateEvaluationRow* mine = FindRow(rows, strategy, p);
       const AnimateEvaluationRow* bt = best(false, true, p);
@@ -255,8 +260,9 @@ void AddGoalsAndFindings(AnimateEvaluation* e) {
       e->findings.push_back(s.str());
     }
   }
-  // Where the paper's layout loses training-free: the mouth, the points there, the holes.
-  for (const std::string strategy : {"paper-area", "paper-motion"}) {
+  // Each facecap layout at 2 % against the best baseline training-free: the mouth and eyes, the
+  // points there, the holes (where the paper's layouts lose).
+  for (const std::string strategy : {"paper-area", "paper-motion", "rom-greedy"}) {
     const AnimateEvaluationRow* mine = FindRow(rows, strategy, goal_percent);
     if (!mine || !br) continue;
     std::ostringstream s;
@@ -267,6 +273,22 @@ void AddGoalsAndFindings(AnimateEvaluation* e) {
       << mine->points_mouth << " vs " << br->points_mouth << ", eyes " << mine->points_eyes
       << " vs " << br->points_eyes << "; farthest vertex from a point "
       << FormatFixed(mine->coverage_max_mm, 1) << " mm vs " << FormatFixed(br->coverage_max_mm, 1);
+    e->findings.push_back(s.str());
+  }
+  // The best strategy of all at each N.
+  for (const double p : e->options.percents) {
+    const AnimateEvaluationRow* bt = nullptr;
+    const AnimateEvaluationRow* bf = nullptr;
+    for (const auto& r : rows) {
+      if (std::abs(r.percent - p) > 1e-9) continue;
+      if (!bt || r.trained.face.rms_mm < bt->trained.face.rms_mm) bt = &r;
+      if (!bf || r.rbf.face.rms_mm < bf->rbf.face.rms_mm) bf = &r;
+    }
+    if (!bt || !bf) continue;
+    std::ostringstream s;
+    s << "best at " << p << " %: trained " << bt->strategy << " "
+      << FormatFixed(bt->trained.face.rms_mm, 3) << " mm, training-free " << bf->strategy << " "
+      << FormatFixed(bf->rbf.face.rms_mm, 3) << " mm";
     e->findings.push_back(s.str());
   }
 }
@@ -344,11 +366,10 @@ json EvaluationJson(const AnimateEvaluation& e) {
 Image Plot(const AnimateEvaluation& e) {
   const int panel_w = 560, h = 460, margin_l = 70, margin_b = 60, margin_t = 40, margin_r = 20;
   cv::Mat image(h, 2 * panel_w, CV_8UC3, cv::Scalar(255, 255, 255));
-  const std::map<std::string, cv::Scalar> colours = {{"paper-area", {40, 40, 220}},
-                                                     {"paper-motion", {30, 140, 250}},
-                                                     {"fps", {200, 120, 30}},
-                                                     {"random", {120, 120, 120}},
-                                                     {"deim", {60, 170, 60}}};
+  const std::map<std::string, cv::Scalar> colours = {
+      {"paper-area", {40, 40, 220}}, {"paper-motion", {30, 140, 250}},
+      {"fps", {200, 120, 30}},       {"random", {120, 120, 120}},
+      {"deim", {60, 170, 60}},       {"rom-greedy", {180, 40, 160}}};
   double lo = 1e9, hi = 0;
   for (const auto& r : e.rows) {
     for (const double v : {r.trained.face.rms_mm, r.rbf.face.rms_mm}) {
@@ -539,7 +560,7 @@ AnimateEvaluation EvaluateAnimate(const std::string& session_in,
   const PositionsD select_frame0 = select_frames[0];
   bool wants_paper = false, wants_motion = false;
   for (const auto& s : options.strategies) {
-    wants_paper |= IsFacecapStrategy(s);
+    wants_paper |= s == "paper-area" || s == "paper-motion";
     wants_motion |= s == "paper-motion";
   }
   SequenceAnalysis analysis;
@@ -569,9 +590,15 @@ AnimateEvaluation EvaluateAnimate(const std::string& session_in,
 
   const int64_t full_bytes = static_cast<int64_t>(e.heldout_frames) * num_vertices * 12;
   std::unique_ptr<DeimPivots> deim_pivots;  // the PCA and QR of the training frames, for every N
+  // rom-greedy: its layouts for every N at once (nested: each continues the rounds of the one
+  // before), by point count, made at its first row.
+  std::map<int, GreedyPlacement> greedy_layouts;
+  auto point_count = [&](double percent) {
+    return std::max(static_cast<int>(fixed.size()),
+                    static_cast<int>(std::lround(percent / 100.0 * num_vertices)));
+  };
   for (const double percent : options.percents) {
-    const int n = std::max(static_cast<int>(fixed.size()),
-                           static_cast<int>(std::lround(percent / 100.0 * num_vertices)));
+    const int n = point_count(percent);
     for (const auto& strategy : options.strategies) {
       AnimateEvaluationRow row;
       row.strategy = strategy;
@@ -584,6 +611,29 @@ AnimateEvaluation EvaluateAnimate(const std::string& session_in,
               std::make_unique<DeimPivots>(ComputeDeimPivots(select_frames, options.deim));
         }
         points = SelectDeimPoints(*deim_pivots, adjacency, select_frame0, fixed, n).vertices;
+      } else if (strategy == "rom-greedy") {
+        if (greedy_layouts.empty()) {
+          const GreedyFrames frames = PrepareGreedyFrames(neutral, select_frames, options.greedy);
+          LogInfo("  rom-greedy: " + std::to_string(frames.frames.size()) + " selection frames, " +
+                  std::to_string(frames.modes_kept) + " of " + std::to_string(frames.modes_total) +
+                  " PCA modes kept (noise estimated at " +
+                  FormatFixed(frames.noise_sigma * mm_per_unit, 3) + " mm per axis)");
+          std::vector<int> counts;
+          for (const double p : options.percents) counts.push_back(point_count(p));
+          std::sort(counts.begin(), counts.end());
+          counts.erase(std::unique(counts.begin(), counts.end()), counts.end());
+          const std::vector<GreedyPlacement> layouts = SelectGreedyLayouts(
+              topology, graph, frames, fixed, counts, options.rbf, options.greedy);
+          for (size_t i = 0; i < counts.size(); ++i) greedy_layouts[counts[i]] = layouts[i];
+          // The smallest N carries the frames' preparation; each N its own rounds.
+          greedy_layouts.begin()->second.seconds += watch.Seconds() - [&] {
+            double sum = 0;
+            for (const auto& l : layouts) sum += l.seconds;
+            return sum;
+          }();
+        }
+        const GreedyPlacement& placement = greedy_layouts.at(n);
+        points = placement.vertices;
       } else {
         SelectionOptions so;
         so.num_points = n;
@@ -599,7 +649,8 @@ AnimateEvaluation EvaluateAnimate(const std::string& session_in,
         for (const auto& p : selection.points) points.push_back(p.vertex);
       }
       row.points = static_cast<int>(points.size());
-      row.seconds_select = watch.Seconds();
+      row.seconds_select =
+          strategy == "rom-greedy" ? greedy_layouts.at(n).seconds : watch.Seconds();
 
       watch = Stopwatch();
       const InfluenceWeights weights =

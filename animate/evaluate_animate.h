@@ -17,7 +17,9 @@
 //              frames (the extra column): the true feature-point trajectories of those frames
 //              (noise-free) are the input, every vertex of every frame the reference
 //   strategies paper-area, paper-motion (select/, the paper's method with area or motion quotas),
-//              fps, random (select/'s baselines), deim (animate/sensor_placement.h); all keep the
+//              rom-greedy (animate/greedy_placement.h: facecap's layout for the training-free
+//              interpolant, greedy on its residual over the training frames), fps, random
+//              (select/'s baselines), deim (animate/sensor_placement.h); all keep the
 //              characteristic points; N = percents of the vertex count, including them
 //   training-free  animate/rbf.h (biharmonic by default) from the same points; its neutral is the
 //              true frame 0 (sequence.ply: a neutral scan, no training frames)
@@ -39,6 +41,7 @@
 #include <vector>
 
 #include "animate/geodesic_cut.h"
+#include "animate/greedy_placement.h"
 #include "animate/influence.h"
 #include "animate/rbf.h"
 #include "animate/sensor_placement.h"
@@ -50,8 +53,9 @@ namespace facecap {
 struct AnimateEvaluationOptions {
   // N as percentages of the vertex count.
   std::vector<double> percents = {0.5, 1.0, 2.0, 5.0};
-  // Any of paper-area, paper-motion, fps, random, deim.
-  std::vector<std::string> strategies = {"paper-area", "paper-motion", "fps", "random", "deim"};
+  // Any of paper-area, paper-motion, rom-greedy, fps, random, deim.
+  std::vector<std::string> strategies = {"paper-area", "paper-motion", "rom-greedy",
+                                         "fps",        "random",       "deim"};
   // Gaussian noise added to every training coordinate, mm (sigma per axis), and its seed.
   double noise_mm = 0.1;
   uint32_t seed = 1;
@@ -73,6 +77,7 @@ struct AnimateEvaluationOptions {
   // the cut runs through it. The lips' skin itself gains (tests/animate/geodesic_cut_test.cc).
   GeodesicCutOptions cut{false, false};
   DeimOptions deim;
+  GreedyPlacementOptions greedy;  // rom-greedy; its interpolant is `rbf` on the evaluation's graph
   SequenceAnalysisOptions analysis;
   RangeOfMotionOptions range_of_motion;
   void Check() const;  // throws InvalidInput

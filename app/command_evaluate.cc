@@ -56,7 +56,19 @@ int RunEvaluateCommand(int argc, char** argv) {
   animate->add_option("--percents", animate_options.percents, "N as % of the vertices")
       ->capture_default_str();
   animate->add_option("--strategies", animate_options.strategies,
-                      "paper-area, paper-motion, fps, random, deim")
+                      "paper-area, paper-motion, rom-greedy, fps, random, deim")
+      ->capture_default_str();
+  animate->add_option("--greedy-base", animate_options.greedy.base_fraction,
+                      "rom-greedy: share of N placed as farthest points first")
+      ->capture_default_str();
+  animate->add_option("--greedy-growth", animate_options.greedy.growth,
+                      "rom-greedy: each round grows the layout by at most this factor")
+      ->capture_default_str();
+  animate->add_option("--greedy-spacing", animate_options.greedy.spacing,
+                      "rom-greedy: points of one round at least this many mean spacings apart")
+      ->capture_default_str();
+  animate->add_option("--greedy-frames", animate_options.greedy.max_frames,
+                      "rom-greedy: training frames its residual is measured on, at most")
       ->capture_default_str();
   animate->add_option("--noise-mm", animate_options.noise_mm,
                       "Gaussian noise on the training positions (sigma per axis)")

@@ -463,7 +463,7 @@ std::vector<KeyEntry> MakeTable() {
       FACECAP_LIST(double, evaluate_animate, percents, 0.001, 100,
                    "N as % of the vertices (the goals are at 2)"),
       FACECAP_LIST(std::string, evaluate_animate, strategies, 0, 0,
-                   "any of paper-area, paper-motion, fps, random, deim"),
+                   "any of paper-area, paper-motion, rom-greedy, fps, random, deim"),
       FACECAP_NUM(double, evaluate_animate, noise_mm, 0, 100,
                   "Gaussian noise on every training coordinate, mm (sigma per axis)"),
       FACECAP_NUM(uint32_t, evaluate_animate, seed, 0, 4294967295.0,
@@ -496,6 +496,15 @@ std::vector<KeyEntry> MakeTable() {
       FACECAP_NUM(bool, evaluate_animate, cut.eyes, 0, 0, "geodesics cut along each lid line"),
       FACECAP_NUM(double, evaluate_animate, deim.energy, 0.001, 1,
                   "deim baseline: PCA modes up to this share of the energy"),
+      FACECAP_NUM(double, evaluate_animate, greedy.base_fraction, 0, 1,
+                  "rom-greedy: share of N placed as farthest points before the residual rounds"),
+      FACECAP_NUM(double, evaluate_animate, greedy.growth, 1.001, 100,
+                  "rom-greedy: each round grows the layout by at most this factor"),
+      FACECAP_NUM(double, evaluate_animate, greedy.spacing, 0, 100,
+                  "rom-greedy: points added in one round at least this many mean spacings apart"),
+      FACECAP_NUM(int, evaluate_animate, greedy.max_frames, 1, 1e6,
+                  "rom-greedy: training frames (denoised, evenly subsampled) its residual is "
+                  "measured on"),
 
       // export (animate/export_stage.h, animate/gltf_export.h)
       FACECAP_EXPORT(std::string, formats, 0, 0, "comma-separated: c3d, pc2, glb, obj, ply"),
@@ -527,6 +536,8 @@ std::vector<KeyEntry> MakeTable() {
                   "else found on the mesh)"),
       FACECAP_NUM(bool, retarget, options.nonrigid_icp, 0, 0,
                   "refine the landmark warp onto the target surface by non-rigid ICP"),
+      FACECAP_NUM(bool, retarget, options.align_normals, 0, 0,
+                  "turn displacements by the source-to-target vertex normal rotation"),
       FACECAP_NUM(bool, retarget, options.cut, 0, 0,
                   "cut the target's graph along the lips and lids for its dense motion"),
       FACECAP_NUM(double, retarget, options.max_projection, 0.001, 100,

@@ -105,6 +105,8 @@ facecap_add_test(export_blender_test animate/export_blender_test.cc LABELS clien
 facecap_add_test(influence_test animate/influence_test.cc LIBS facecap_animate)
 facecap_add_test(rbf_test animate/rbf_test.cc LIBS facecap_animate)
 facecap_add_test(geodesic_cut_test animate/geodesic_cut_test.cc LIBS facecap_animate facecap_capture)
+facecap_add_test(greedy_placement_test animate/greedy_placement_test.cc
+  LIBS facecap_animate facecap_capture)
 facecap_add_test(evaluate_animate_test animate/evaluate_animate_test.cc
   LIBS facecap_animate facecap_capture nlohmann_json::nlohmann_json)
 add_dependencies(evaluate_animate_test facecap)

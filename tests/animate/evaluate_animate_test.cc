@@ -69,7 +69,7 @@ TEST(EvaluateAnimateTest, SmallSessionEndToEnd) {
     EXPECT_EQ(j["frames"]["heldout"].get<int>(), 10);
     EXPECT_GT(j["regions"]["mouth_vertices"].get<int>(), 0);
     EXPECT_GT(j["regions"]["eye_vertices"].get<int>(), 0);
-    ASSERT_EQ(j["rows"].size(), 10u);
+    ASSERT_EQ(j["rows"].size(), 12u);
     for (const auto& r : j["rows"]) {
       for (const char* kind : {"trained", "training_free"}) {
         const double rms = r[kind]["face"]["rms_mm"].get<double>();
