@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -133,6 +134,7 @@ struct Regions {
   struct Bumped {
     Eigen::Vector3d centre;
     double inner, outer, ratio;
+    const char* region;  // "eyes", "mouth", "nose"
   };
   std::vector<Bumped> bumps;
   double face = 1.0;
@@ -366,16 +368,16 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
         target_lm.count(ex) ? Eigen::Vector3d(0.5 * (en + target_at(ex)))
                             : Eigen::Vector3d(en + 0.7 * (en - mid));
     regions.bumps.push_back(
-        {centre, options.eye_inner * target_en, options.eye_outer * target_en, eyes.ratio});
+        {centre, options.eye_inner * target_en, options.eye_outer * target_en, eyes.ratio, "eyes"});
   }
   if (target_lm.count("cheilion_left") && target_lm.count("cheilion_right")) {
     const double width = (target_at("cheilion_left") - target_at("cheilion_right")).norm();
     regions.bumps.push_back({0.5 * (target_at("cheilion_left") + target_at("cheilion_right")),
                              options.mouth_inner * width, options.mouth_outer * width,
-                             mouth.ratio});
+                             mouth.ratio, "mouth"});
   }
   regions.bumps.push_back({target_at("pronasale"), options.nose_inner * target_en,
-                           options.nose_outer * target_en, nose.ratio});
+                           options.nose_outer * target_en, nose.ratio, "nose"});
 
   // 2-4. Transfer of the feature points' motion.
   const PositionsD target_normals = VertexNormals(target_triangles, target_rest);
@@ -410,6 +412,7 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
   trajectories.vertices = result.target_feature_vertices;
   trajectories.sample_rate = seq.sample_rate();
   trajectories.frames.resize(seq.num_frames());
+  std::vector<RigidTransform> to_rest_of(seq.num_frames()), target_head_of(seq.num_frames());
   {
     Progress progress("retarget: transferring frames", seq.num_frames());
     tbb::parallel_for(0, seq.num_frames(), [&](int f) {
@@ -432,6 +435,8 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
         y.row(i) = target_head.Apply(Row(target_features_rest, i) + frame_of[i] * d).transpose();
       }
       trajectories.frames[f] = y;
+      to_rest_of[f] = to_rest;
+      target_head_of[f] = target_head;
       progress.Advance();
     });
   }
@@ -472,6 +477,82 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
                             graph);
   result.sequence = rbf.Reconstruct(trajectories);
   result.seconds_dense = watch.Seconds();
+
+  // The dense check: every covered target vertex against the source's motion at its counterpart.
+  {
+    const Triangles source_triangles = MeshTriangles(seq.topology());
+    const SurfaceLocator warped_locator(source_triangles, warped);
+    struct Covered {
+      int vertex;
+      int corners[3];
+      Eigen::Vector3d barycentric;
+      Eigen::Matrix3d transfer;  // region scale times the landmark rotation
+      int region;                // 0 eyes, 1 mouth, -1 neither
+    };
+    std::vector<Covered> covered;
+    for (int t = 0; t < nv_target; ++t) {
+      const Eigen::Vector3d p = Row(target_rest, t);
+      const SurfaceLocator::Hit hit = warped_locator.Closest(p);
+      if (hit.distance > max_projection || hit.on_boundary) continue;
+      Covered c;
+      c.vertex = t;
+      for (int k = 0; k < 3; ++k) c.corners[k] = source_triangles(hit.triangle, k);
+      c.barycentric = hit.barycentric;
+      c.transfer = regions.At(p) * similarity.rotation;
+      c.region = -1;
+      for (const Regions::Bumped& b : regions.bumps) {
+        const std::string name = b.region;
+        if ((p - b.centre).norm() <= b.inner && (name == "eyes" || name == "mouth")) {
+          c.region = name == "eyes" ? 0 : 1;
+        }
+      }
+      covered.push_back(c);
+    }
+    // Per frame: squared error and squared expected motion, by region (eyes, mouth, face).
+    std::vector<std::array<double, 6>> sums(seq.num_frames());
+    tbb::parallel_for(0, seq.num_frames(), [&](int f) {
+      const auto frame = seq.Frame(f);
+      const auto out = result.sequence.Frame(f);
+      std::array<double, 6> s{};
+      for (const Covered& c : covered) {
+        Eigen::Vector3d d = Eigen::Vector3d::Zero();
+        for (int k = 0; k < 3; ++k) {
+          const int v = c.corners[k];
+          d += c.barycentric[k] *
+               (to_rest_of[f].Apply(frame.row(v).cast<double>().transpose()) - Row(source_rest, v));
+        }
+        const Eigen::Vector3d moved = c.transfer * d;
+        const Eigen::Vector3d expected =
+            target_head_of[f].Apply(Row(target_rest, c.vertex) + moved);
+        const double e2 =
+            (out.row(c.vertex).cast<double>().transpose() - expected).squaredNorm();
+        const double m2 = moved.squaredNorm();
+        s[4] += e2;
+        s[5] += m2;
+        if (c.region >= 0) {
+          s[2 * c.region] += e2;
+          s[2 * c.region + 1] += m2;
+        }
+      }
+      sums[f] = s;
+    });
+    std::array<double, 6> total_sums{};
+    for (const auto& s : sums) {
+      for (int k = 0; k < 6; ++k) total_sums[k] += s[k];
+    }
+    const char* names[3] = {"eyes", "mouth", "face"};
+    for (int r = 0; r < 3; ++r) {
+      RetargetDenseCheck check;
+      check.region = names[r];
+      for (const Covered& c : covered) check.vertices += (r == 2 || c.region == r) ? 1 : 0;
+      if (check.vertices == 0) continue;
+      const double n = static_cast<double>(check.vertices) * seq.num_frames();
+      check.rms_error = std::sqrt(total_sums[2 * r] / n);
+      check.rms_motion = std::sqrt(total_sums[2 * r + 1] / n);
+      check.relative = check.rms_motion > 0 ? check.rms_error / check.rms_motion : 0.0;
+      result.dense_checks.push_back(check);
+    }
+  }
 
   // The performance measures.
   for (const MeasureSpec& m : kMeasures) {
@@ -558,6 +639,15 @@ std::string RetargetResult::ToText() const {
         << (m.peaks_agree ? (m.source_peak_frame == m.target_peak_frame ? "" : ", peaks on a plateau")
                           : ", PEAKS DIFFER")
         << "\n";
+  }
+  if (!dense_checks.empty()) {
+    out << "  dense motion against the source's, transferred vertex by vertex (RMS error / RMS "
+           "motion):";
+    for (const RetargetDenseCheck& d : dense_checks) {
+      out << " " << d.region << " " << FormatFixed(d.rms_error, 3) << " / "
+          << FormatFixed(d.rms_motion, 3) << " (" << FormatFixed(100.0 * d.relative, 1) << " %)";
+    }
+    out << "\n";
   }
   out << "  time: correspondence " << FormatFixed(seconds_correspondence, 1) << " s, transfer "
       << FormatFixed(seconds_transfer, 1) << " s, dense " << FormatFixed(seconds_dense, 1)
@@ -750,6 +840,15 @@ RetargetResult RunRetarget(const RetargetJob& job) {
                           {"target_distance", m.target_distance}});
     }
     j["measures"] = measures;
+    nlohmann::json dense = nlohmann::json::array();
+    for (const RetargetDenseCheck& d : result.dense_checks) {
+      dense.push_back({{"region", d.region},
+                       {"vertices", d.vertices},
+                       {"rms_error", d.rms_error},
+                       {"rms_motion", d.rms_motion},
+                       {"relative", d.relative}});
+    }
+    j["dense_check"] = dense;
     j["options"] = {{"nonrigid_icp", job.options.nonrigid_icp},
                     {"align_normals", job.options.align_normals},
                     {"eye_inner", job.options.eye_inner},

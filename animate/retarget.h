@@ -139,6 +139,21 @@ struct RetargetMeasure {
   double agreement = 0;
 };
 
+// The target's dense motion against the source's, vertex by vertex rather than at the feature
+// points: each target vertex whose closest point on the warped source lies within max_projection
+// (and not on the source's border) should move as the source does there (barycentric, head
+// motion removed), transferred as the feature points are (landmark rotation, region scale, head
+// motion restored). RMS over the region's vertices and every frame. It measures what the
+// feature points and the target's interpolant lose (the measures' landmarks are feature points
+// themselves, so their motion is the transfer's alone).
+struct RetargetDenseCheck {
+  std::string region;     // "eyes" / "mouth" (within the region's inner radius), "face" (all)
+  int vertices = 0;       // covered target vertices in it
+  double rms_error = 0;   // target units
+  double rms_motion = 0;  // of the expected displacements (head motion removed), target units
+  double relative = 0;    // rms_error / rms_motion
+};
+
 struct RetargetResult {
   MeshSequence sequence;                 // target topology and every frame (target units)
   std::vector<int> target_feature_vertices;
@@ -163,6 +178,7 @@ struct RetargetResult {
   double scale_min = 1, scale_mean = 1, scale_max = 1;
   std::vector<double> feature_scale;
   std::vector<RetargetMeasure> measures;
+  std::vector<RetargetDenseCheck> dense_checks;
   std::string landmarks_origin;
   double seconds_correspondence = 0, seconds_transfer = 0, seconds_dense = 0, seconds_total = 0;
   std::string ToText() const;  // the one-screen summary

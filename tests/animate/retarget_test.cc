@@ -285,6 +285,12 @@ TEST(RetargetTest, KeepsThePerformanceOnAFaceWithOtherProportions) {
                 e_icp, e_plain);
     EXPECT_LT(e_icp, 1.2);
     EXPECT_LT(e_icp, 0.7 * e_plain);
+    for (size_t k = 0; k < result.dense_checks.size(); ++k) {
+      std::printf("dense check %s: %.1f %% (defaults), %.1f %% (no ICP), %.1f %% (no cut)\n",
+                  result.dense_checks[k].region.c_str(), 100 * result.dense_checks[k].relative,
+                  100 * without_icp.dense_checks[k].relative,
+                  100 * without_cut.dense_checks[k].relative);
+    }
     for (size_t k = 0; k < result.measures.size(); ++k) {
       std::printf("%s agreement: %.3f (defaults), %.3f (no ICP), %.3f (no cut)\n",
                   result.measures[k].name.c_str(), result.measures[k].agreement,
