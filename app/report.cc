@@ -945,6 +945,16 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
                         Cell(r["ratio"])});
     }
     page.Table(ratios, "anthropometric ratios, target / source");
+    std::vector<std::vector<std::string>> dense = {
+        {"region", "vertices", "RMS error", "RMS motion", "relative"}};
+    for (const json& d : rt->value("dense_check", json::array())) {
+      dense.push_back({Escape(d.value("region", "")), Cell(d["vertices"]), Cell(d["rms_error"]),
+                       Cell(d["rms_motion"]), Cell(d["relative"])});
+    }
+    if (dense.size() > 1) {
+      page.Table(dense, "dense check: the target's motion against the source's, vertex by vertex "
+                        "(target units; what the feature points and the interpolant lose)");
+    }
     page.Figures(*rt,
                  {{"fit.similarity_rms", "landmark similarity residual RMS"},
                   {"fit.projection_rms", "feature points to the target surface, RMS"},
