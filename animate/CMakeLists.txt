@@ -15,20 +15,28 @@ target_link_libraries(facecap_export
   PUBLIC facecap_core
   PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json facecap_warnings)
 
-# Influence weights, dense reconstruction, the training-free RBF, sensor placement and
-# `facecap evaluate animate` (issue 8 items 1-3). OpenCV (the plot) stays private: no animate
-# header includes it.
-find_package(OpenCV REQUIRED COMPONENTS core imgproc)
-add_library(facecap_animate
-  evaluate_animate.cc
+# The interpolants and the layouts made for them, on facecap_core alone: influence weights, the
+# training-free RBF, the geodesic cut, sensor placement (DEIM) and rom-greedy. Below both
+# facecap_select (its rom-greedy strategy, select/select_stage.cc) and facecap_animate.
+add_library(facecap_interpolate
   geodesic_cut.cc
   greedy_placement.cc
   influence.cc
   rbf.cc
   sensor_placement.cc
 )
+target_link_libraries(facecap_interpolate
+  PUBLIC facecap_core
+  PRIVATE TBB::tbb facecap_warnings)
+
+# `facecap evaluate animate` (issue 8 items 1-3), on the interpolants and select/'s strategies.
+# OpenCV (the plot) stays private: no animate header includes it.
+find_package(OpenCV REQUIRED COMPONENTS core imgproc)
+add_library(facecap_animate
+  evaluate_animate.cc
+)
 target_link_libraries(facecap_animate
-  PUBLIC facecap_core facecap_select
+  PUBLIC facecap_core facecap_interpolate facecap_select
   PRIVATE facecap_capture TBB::tbb nlohmann_json::nlohmann_json opencv_core opencv_imgproc
           facecap_warnings)
 

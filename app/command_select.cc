@@ -47,7 +47,9 @@ int RunSelectCommand(int argc, char** argv) {
   auto* points = flags.Add(app, "--points", [](O& o) -> auto& { return o.selection.num_points; },
                            "N, including the characteristic points (SESSION: default 500)");
   auto* out = app.add_option("--out", job.out_dir, "Output folder");
-  flags.OnGiven(app.add_option("--strategy", strategy, "paper, fps (farthest-point) or random")
+  flags.OnGiven(app.add_option("--strategy", strategy,
+                               "paper, fps (farthest-point), random or rom-greedy (the layout for "
+                               "the training-free interpolant; needs the range of motion)")
                     ->capture_default_str(),
                 [&strategy](O& o) { o.selection.strategy = ParseSelectionStrategy(strategy); });
   flags.OnGiven(app.add_option("--quota", quota, "Segment quotas by area (the paper) or motion")
@@ -75,6 +77,14 @@ int RunSelectCommand(int argc, char** argv) {
   flags.Add(app, "--min-segment-mm2",
             [](O& o) -> auto& { return o.analysis.segmentation.min_area_mm2; },
             "Segments smaller than this merge into a neighbour");
+  flags.Add(app, "--greedy-base", [](O& o) -> auto& { return o.greedy.base_fraction; },
+            "rom-greedy: share of N placed as farthest points first");
+  flags.Add(app, "--greedy-growth", [](O& o) -> auto& { return o.greedy.growth; },
+            "rom-greedy: each round grows the layout by at most this factor");
+  flags.Add(app, "--greedy-spacing", [](O& o) -> auto& { return o.greedy.spacing; },
+            "rom-greedy: points of one round at least this many mean spacings apart");
+  flags.Add(app, "--greedy-frames", [](O& o) -> auto& { return o.greedy.max_frames; },
+            "rom-greedy: frames its residual is measured on, at most");
   flags.OnGiven(app.add_flag("--no-picture", no_picture, "Do not render selection.png"),
                 [](O& o) { o.write_picture = false; });
   AddLogFlags(app, &quiet, &verbose);
@@ -123,6 +133,7 @@ int RunSelectCommand(int argc, char** argv) {
     job.analysis = options.analysis;
     job.range_of_motion = options.range_of_motion;
     job.range_of_motion_mode = options.range_of_motion_mode;
+    job.greedy = options.greedy;
     job.write_picture = options.write_picture;
   }
   if (scale->count() > 0) job.mm_per_unit = mm_per_unit;

@@ -403,8 +403,10 @@ std::vector<KeyEntry> MakeTable() {
       FACECAP_CHOICE(SelectionStrategy, select, selection.strategy,
                      (ST{{"paper", SelectionStrategy::kPaper},
                          {"fps", SelectionStrategy::kFarthest},
-                         {"random", SelectionStrategy::kRandom}}),
-                     "paper (segments), fps (farthest-point) or random"),
+                         {"random", SelectionStrategy::kRandom},
+                         {"rom-greedy", SelectionStrategy::kRomGreedy}}),
+                     "paper (segments), fps (farthest-point), random or rom-greedy (the layout "
+                     "for the training-free interpolant, on the range of motion)"),
       FACECAP_CHOICE(QuotaMode, select, selection.quota,
                      (Q{{"area", QuotaMode::kArea}, {"motion", QuotaMode::kMotion}}),
                      "segment quotas by area (the paper) or by area times motion"),
@@ -435,6 +437,14 @@ std::vector<KeyEntry> MakeTable() {
                   "range of motion: DBSCAN radius, mm"),
       FACECAP_NUM(int, select, range_of_motion.dbscan_min_points, 1, 1e6,
                   "range of motion: DBSCAN core points"),
+      FACECAP_NUM(double, select, greedy.base_fraction, 0, 1,
+                  "rom-greedy: share of N placed as farthest points before the residual rounds"),
+      FACECAP_NUM(double, select, greedy.growth, 1.001, 100,
+                  "rom-greedy: each round grows the layout by at most this factor"),
+      FACECAP_NUM(double, select, greedy.spacing, 0, 100,
+                  "rom-greedy: points added in one round at least this many mean spacings apart"),
+      FACECAP_NUM(int, select, greedy.max_frames, 1, 1e6,
+                  "rom-greedy: frames (denoised, evenly subsampled) its residual is measured on"),
       FACECAP_NUM(bool, select, write_picture, 0, 0, "render selection.png"),
 
       // evaluate (reconstruct/evaluate_reconstruct.h), with ground truth only
@@ -569,6 +579,7 @@ void CheckSection(const YamlConfig& yaml, const YAML::Node& node, const std::str
     if (section == "select") {
       c.select.analysis.Check();
       c.select.range_of_motion.Check();
+      c.select.greedy.Check();
     }
     if (section == "evaluate") c.evaluate.Check();
     if (section == "animate") c.animate.Check();

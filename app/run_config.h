@@ -48,6 +48,7 @@ struct SessionSelectOptions {
   SequenceAnalysisOptions analysis;
   RangeOfMotionOptions range_of_motion;
   RangeOfMotionMode range_of_motion_mode = RangeOfMotionMode::kAuto;
+  GreedyPlacementOptions greedy;  // selection.strategy rom-greedy
   bool write_picture = true;
   SessionSelectOptions() { selection.num_points = 500; }
 };

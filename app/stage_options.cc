@@ -21,6 +21,7 @@ SelectJob SessionSelectJob(const std::string& session_folder, const SessionSelec
   job.analysis = o.analysis;
   job.range_of_motion = o.range_of_motion;
   job.range_of_motion_mode = o.range_of_motion_mode;
+  job.greedy = o.greedy;
   job.write_picture = o.write_picture;
   return job;
 }

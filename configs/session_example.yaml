@@ -57,5 +57,5 @@ landmarks:
 select:
   selection:
     num_points: 500           # feature points, including the landmarks
-    strategy: paper           # paper | fps | random
+    strategy: paper           # paper | fps | random | rom-greedy
     quota: area               # area (the paper) | motion

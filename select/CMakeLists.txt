@@ -11,6 +11,8 @@ add_library(facecap_select
   selection_picture.cc
   select_stage.cc
 )
+# facecap_interpolate (animate/): the rom-greedy strategy's layout and interpolant (select_stage.h
+# holds its options).
 target_link_libraries(facecap_select
-  PUBLIC facecap_core
+  PUBLIC facecap_core facecap_interpolate
   PRIVATE TBB::tbb nlohmann_json::nlohmann_json Ceres::ceres facecap_warnings)

@@ -29,6 +29,7 @@ RangeOfMotionMode ParseRangeOfMotionMode(const std::string& text) {
 void SelectJob::Check() const {
   analysis.Check();
   range_of_motion.Check();
+  greedy.Check();
   if (sequence.empty()) throw InvalidInput("select: no sequence given (--sequence)");
   if (out_dir.empty()) throw InvalidInput("select: no output folder given (--out DIR)");
   if (landmarks.empty() && !mm_per_unit) {
@@ -42,6 +43,94 @@ void SelectJob::Check() const {
 }
 
 namespace {
+
+// The rom-greedy strategy (select_stage.h): the layout of animate/greedy_placement.h on every
+// frame of `sequence`, as Selection (roles landmark, farthest, greedy) and its summary.
+Selection SelectRomGreedy(const SelectJob& job, const MeshSequence& sequence,
+                          const VertexAdjacency& adjacency, const Segmentation& segments,
+                          const std::vector<CharacteristicPoint>& characteristic,
+                          double mm_per_unit, RomGreedySummary* summary) {
+  Stopwatch watch;
+  std::vector<PositionsD> frames(sequence.num_frames());
+  for (int f = 0; f < sequence.num_frames(); ++f) frames[f] = sequence.Frame(f).cast<double>();
+  const PositionsD neutral = frames[0];
+  const GreedyFrames selection_frames = PrepareGreedyFrames(neutral, frames, job.greedy);
+  frames.clear();
+  summary->selection_frames = static_cast<int>(selection_frames.frames.size());
+  summary->modes_kept = selection_frames.modes_kept;
+  summary->modes_total = selection_frames.modes_total;
+  summary->noise_sigma_mm = selection_frames.noise_sigma * mm_per_unit;
+  summary->seconds_frames = watch.Seconds();
+  LogInfo("select: rom-greedy on " + std::to_string(summary->selection_frames) + " of " +
+          std::to_string(sequence.num_frames()) + " frames, " +
+          std::to_string(summary->modes_kept) + " of " + std::to_string(summary->modes_total) +
+          " PCA modes kept (noise estimated at " + FormatFixed(summary->noise_sigma_mm, 3) +
+          " mm per axis)");
+
+  watch = Stopwatch();
+  std::vector<int> fixed;
+  for (const auto& c : characteristic) fixed.push_back(c.vertex);
+  const RbfOptions rbf;  // the evaluation's interpolant
+  const GreedyPlacement placement =
+      SelectGreedyPoints(sequence.topology(), adjacency, selection_frames, fixed,
+                         job.selection.num_points, rbf, job.greedy);
+  summary->base_points = placement.base_points;
+  summary->round_points = placement.round_points;
+  for (const double rms : placement.round_rms) summary->round_rms_mm.push_back(rms * mm_per_unit);
+  summary->seconds_rounds = watch.Seconds();
+
+  // The N-point layout's own residual on the selection frames.
+  watch = Stopwatch();
+  {
+    const RbfInterpolator interpolator(sequence.topology(), neutral, placement.vertices, rbf,
+                                       adjacency);
+    const int count = static_cast<int>(placement.vertices.size());
+    std::vector<PositionsD> inputs(selection_frames.frames.size());
+    for (size_t f = 0; f < inputs.size(); ++f) {
+      inputs[f].resize(count, 3);
+      for (int i = 0; i < count; ++i) {
+        inputs[f].row(i) = selection_frames.frames[f].row(placement.vertices[i]);
+      }
+    }
+    const std::vector<PositionsD> out = interpolator.ReconstructFrames(inputs);
+    double sum = 0;
+    for (size_t f = 0; f < out.size(); ++f) {
+      sum += (out[f] - selection_frames.frames[f]).rowwise().squaredNorm().sum();
+    }
+    summary->final_rms_mm =
+        std::sqrt(sum / (double(out.size()) * double(neutral.rows()))) * mm_per_unit;
+  }
+  summary->seconds_final = watch.Seconds();
+  LogInfo("select: rom-greedy " + std::to_string(placement.vertices.size()) + " points (" +
+          std::to_string(placement.base_points) + " base, " +
+          std::to_string(placement.round_rms.size()) + " rounds), residual RMS " +
+          FormatFixed(summary->round_rms_mm.empty() ? 0.0 : summary->round_rms_mm.front(), 4) +
+          " -> " + FormatFixed(summary->final_rms_mm, 4) + " mm on the selection frames");
+
+  Selection selection;
+  std::vector<uint8_t> taken(sequence.num_vertices(), 0);
+  for (const auto& c : characteristic) {
+    if (taken[c.vertex]) continue;  // two landmarks on one vertex count once
+    taken[c.vertex] = 1;
+    FeaturePoint p;
+    p.vertex = c.vertex;
+    p.role = PointRole::kLandmark;
+    p.segment = segments.segment_of.empty() ? -1 : segments.segment_of[c.vertex];
+    p.name = c.name;
+    selection.points.push_back(p);
+  }
+  for (size_t i = 0; i < placement.vertices.size(); ++i) {
+    const int v = placement.vertices[i];
+    if (taken[v]) continue;
+    taken[v] = 1;
+    FeaturePoint p;
+    p.vertex = v;
+    const bool base = static_cast<int>(i) < placement.base_points;
+    p.role = base ? PointRole::kFarthest : PointRole::kGreedy;
+    selection.points.push_back(p);
+  }
+  return selection;
+}
 
 SelectResult ComputeOn(const SelectJob& job, const MeshSequence& sequence, double seconds_read) {
   SelectResult r;
@@ -59,6 +148,11 @@ SelectResult ComputeOn(const SelectJob& job, const MeshSequence& sequence, doubl
   }
   job.selection.Check(r.num_vertices, static_cast<int>(characteristic.size()));
   const bool wants_motion = job.selection.quota == QuotaMode::kMotion;
+  const bool rom_greedy = job.selection.strategy == SelectionStrategy::kRomGreedy;
+  if (r.num_frames < 2 && rom_greedy) {
+    throw InvalidInput("the sequence has one frame, but --strategy rom-greedy needs the frames of "
+                       "a range of motion (its training frames)");
+  }
   if (r.num_frames < 2 && (job.range_of_motion_mode == RangeOfMotionMode::kOn || wants_motion)) {
     throw InvalidInput("the sequence has one frame, but " +
                        std::string(wants_motion ? "--quota motion" : "--range-of-motion on") +
@@ -91,13 +185,18 @@ SelectResult ComputeOn(const SelectJob& job, const MeshSequence& sequence, doubl
   r.seconds_refine = watch.Seconds();
 
   watch = Stopwatch();
-  std::vector<double> weights;
-  if (wants_motion) {
-    weights = SegmentMotionWeights(r.segments, r.analysis.vertex_areas,
-                                   VertexMotionRms(sequence, r.analysis.vertex_areas));
+  if (rom_greedy) {
+    r.selection = SelectRomGreedy(job, sequence, adjacency, r.segments, characteristic,
+                                  r.mm_per_unit, &r.rom_greedy);
+  } else {
+    std::vector<double> weights;
+    if (wants_motion) {
+      weights = SegmentMotionWeights(r.segments, r.analysis.vertex_areas,
+                                     VertexMotionRms(sequence, r.analysis.vertex_areas));
+    }
+    r.selection = SelectFeaturePoints(adjacency, frame0, r.analysis.vertex_areas, r.segments,
+                                      characteristic, weights, job.selection);
   }
-  r.selection = SelectFeaturePoints(adjacency, frame0, r.analysis.vertex_areas, r.segments,
-                                    characteristic, weights, job.selection);
   std::vector<int> vertices;
   for (const auto& p : r.selection.points) vertices.push_back(p.vertex);
   r.coverage_radius_mm = CoverageRadius(adjacency, frame0, vertices) * r.mm_per_unit;
@@ -230,6 +329,27 @@ SelectResult RunSelectJob(const SelectJob& job) {
          {"max_path_distance_mm", c.max_path_distance_mm}, {"rejected", c.rejected}});
   }
   report["coverage"] = {{"radius_mm", r.coverage_radius_mm}, {"bound_mm", r.coverage_bound_mm}};
+  if (job.selection.strategy == SelectionStrategy::kRomGreedy) {
+    const RomGreedySummary& g = r.rom_greedy;
+    json rounds = json::array();
+    for (size_t i = 0; i < g.round_points.size(); ++i) {
+      rounds.push_back({{"points", g.round_points[i]}, {"residual_rms_mm", g.round_rms_mm[i]}});
+    }
+    report["rom_greedy"] = {
+        {"options", {{"base_fraction", job.greedy.base_fraction}, {"growth", job.greedy.growth},
+                     {"spacing", job.greedy.spacing}, {"max_frames", job.greedy.max_frames},
+                     {"denoise", job.greedy.denoise}}},
+        {"interpolant", RbfKernelName(RbfOptions().kernel)},
+        {"selection_frames", g.selection_frames},
+        {"pca_modes_kept", g.modes_kept},
+        {"pca_modes_total", g.modes_total},
+        {"noise_sigma_mm", g.noise_sigma_mm},
+        {"base_points", g.base_points},
+        {"rounds", rounds},
+        {"final_residual_rms_mm", g.final_rms_mm},
+        {"timings_s",
+         {{"frames", g.seconds_frames}, {"rounds", g.seconds_rounds}, {"final", g.seconds_final}}}};
+  }
   report["timings_s"] = {{"read", r.seconds_read}, {"analysis", r.seconds_analysis},
                          {"refine", r.seconds_refine}, {"select", r.seconds_select},
                          {"write", r.seconds_write}};
@@ -240,7 +360,7 @@ SelectResult RunSelectJob(const SelectJob& job) {
 
 std::string SelectResult::ToText() const {
   std::ostringstream out;
-  int counts[5] = {0, 0, 0, 0, 0};
+  int counts[6] = {0, 0, 0, 0, 0, 0};
   for (const auto& p : selection.points) ++counts[static_cast<int>(p.role)];
   out << "sequence        " << num_vertices << " vertices x " << num_frames << " frames\n";
   out << "scale           " << mm_per_unit << " mm per unit, from " << scale_source << "\n";
@@ -256,7 +376,15 @@ std::string SelectResult::ToText() const {
   out << "points          " << selection.points.size() << ": " << counts[0] << " landmarks, "
       << counts[1] << " deepest, " << counts[2] << " edge, " << counts[3] << " farthest";
   if (counts[4] > 0) out << ", " << counts[4] << " sampled";
+  if (counts[5] > 0) out << ", " << counts[5] << " greedy";
   out << "\n";
+  if (!rom_greedy.round_points.empty()) {
+    out << "rom-greedy      " << rom_greedy.base_points << " base points, "
+        << rom_greedy.round_points.size() << " rounds on " << rom_greedy.selection_frames
+        << " selection frames (" << rom_greedy.modes_kept << " of " << rom_greedy.modes_total
+        << " PCA modes); residual RMS " << rom_greedy.round_rms_mm.front() << " -> "
+        << rom_greedy.final_rms_mm << " mm\n";
+  }
   out << "coverage        every vertex within " << coverage_radius_mm
       << " mm (along edges) of a point; 2 sqrt(area/N) = " << coverage_bound_mm << " mm\n";
   out << "time            read " << seconds_read << " s, curvature+segments " << seconds_analysis

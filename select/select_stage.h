@@ -2,12 +2,22 @@
 // characteristic points. Reads the sequence, finds the scale, analyses every frame (curvature,
 // HK classes, segments), refines the segment edges with the range of motion, selects N points,
 // writes feature_points.json, segments.ply, curvature.ply, report.json and selection.png.
+//
+// Strategy rom-greedy (SelectionStrategy::kRomGreedy, animate/greedy_placement.h): the layout for
+// the training-free interpolant, as `facecap evaluate animate` makes it. The training frames are
+// every frame of the sequence (the range of motion, PrepareGreedyFrames), the neutral its first
+// frame, the fixed points the characteristic points, the interpolant RbfOptions' defaults
+// (biharmonic) on the uncut edge graph, N = selection.num_points. Roles in feature_points.json:
+// landmark, farthest (the base), greedy (added by a round). The curvature, segments and picture
+// are made as for the other strategies (the picture shows the segments the layout ignores).
+// A one-frame sequence is refused (InvalidInput: it needs a range of motion).
 #pragma once
 
 #include <optional>
 #include <string>
 
 #include "core/sequence.h"
+#include "animate/greedy_placement.h"
 #include "select/range_of_motion.h"
 #include "select/selection.h"
 #include "select/sequence_analysis.h"
@@ -36,9 +46,23 @@ struct SelectJob {
   SequenceAnalysisOptions analysis;
   RangeOfMotionOptions range_of_motion;
   RangeOfMotionMode range_of_motion_mode = RangeOfMotionMode::kAuto;
+  GreedyPlacementOptions greedy;  // the rom-greedy strategy (its defaults: the evaluation's)
   bool write_picture = true;
 
   void Check() const;  // throws InvalidInput
+};
+
+// What the rom-greedy strategy measured (residuals in mm, per vertex and selection frame, against
+// the denoised selection frames).
+struct RomGreedySummary {
+  int selection_frames = 0;  // after subsampling
+  int modes_kept = 0, modes_total = 0;
+  double noise_sigma_mm = 0;  // estimated per coordinate
+  int base_points = 0;        // the characteristic points and the farthest points
+  std::vector<int> round_points;        // points at each round's start
+  std::vector<double> round_rms_mm;     // that layout's residual
+  double final_rms_mm = 0;              // the residual of the N-point layout itself
+  double seconds_frames = 0, seconds_rounds = 0, seconds_final = 0;
 };
 
 struct SelectResult {
@@ -46,6 +70,7 @@ struct SelectResult {
   Segmentation segments;
   SequenceAnalysis analysis;
   RangeOfMotionResult range_of_motion;
+  RomGreedySummary rom_greedy;  // the rom-greedy strategy only
   bool refined = false;
   double mm_per_unit = 0;
   std::string scale_source;

@@ -82,6 +82,7 @@ std::string ToString(SelectionStrategy s) {
     case SelectionStrategy::kPaper: return "paper";
     case SelectionStrategy::kFarthest: return "fps";
     case SelectionStrategy::kRandom: return "random";
+    case SelectionStrategy::kRomGreedy: return "rom-greedy";
   }
   return "?";
 }
@@ -90,7 +91,8 @@ SelectionStrategy ParseSelectionStrategy(const std::string& text) {
   if (text == "paper") return SelectionStrategy::kPaper;
   if (text == "fps") return SelectionStrategy::kFarthest;
   if (text == "random") return SelectionStrategy::kRandom;
-  throw InvalidInput("unknown strategy '" + text + "' (choose paper, fps or random)");
+  if (text == "rom-greedy") return SelectionStrategy::kRomGreedy;
+  throw InvalidInput("unknown strategy '" + text + "' (choose paper, fps, random or rom-greedy)");
 }
 QuotaMode ParseQuotaMode(const std::string& text) {
   if (text == "area") return QuotaMode::kArea;
@@ -104,6 +106,7 @@ std::string ToString(PointRole r) {
     case PointRole::kEdge: return "edge";
     case PointRole::kFarthest: return "farthest";
     case PointRole::kSample: return "sample";
+    case PointRole::kGreedy: return "greedy";
   }
   return "?";
 }
@@ -183,6 +186,10 @@ Selection SelectFeaturePoints(const VertexAdjacency& adjacency, const PositionsD
                               const std::vector<CharacteristicPoint>& characteristic,
                               const std::vector<double>& segment_weights,
                               const SelectionOptions& options) {
+  if (options.strategy == SelectionStrategy::kRomGreedy) {
+    throw InvalidInput("selection: rom-greedy needs the range of motion's frames (the select "
+                       "stage, select/select_stage.h, does it)");
+  }
   const int n = adjacency.num_vertices();
   std::vector<uint8_t> taken(n, 0);
   Selection selection;

@@ -22,6 +22,10 @@ enum class SelectionStrategy {
   kPaper,     // segments, quotas, deepest / edge / farthest (the paper)
   kFarthest,  // geodesic farthest-point sampling over the whole surface (baseline)
   kRandom,    // seeded uniform random vertices (baseline)
+  // facecap's layout for the training-free interpolant (animate/greedy_placement.h): greedy on
+  // the interpolant's residual over the range of motion. It needs the frames: the select stage
+  // does it (select/select_stage.h), not SelectFeaturePoints.
+  kRomGreedy,
 };
 enum class QuotaMode {
   kArea,    // the paper: quotas proportional to segment area
@@ -33,7 +37,8 @@ std::string ToString(QuotaMode q);
 SelectionStrategy ParseSelectionStrategy(const std::string& text);  // throws InvalidInput
 QuotaMode ParseQuotaMode(const std::string& text);                  // throws InvalidInput
 
-enum class PointRole { kLandmark, kDeepest, kEdge, kFarthest, kSample };
+// kGreedy: added by a rom-greedy round (its base, farthest points, are kFarthest).
+enum class PointRole { kLandmark, kDeepest, kEdge, kFarthest, kSample, kGreedy };
 std::string ToString(PointRole r);
 
 struct FeaturePoint {
@@ -77,7 +82,8 @@ std::vector<int> LargestRemainderQuotas(const std::vector<double>& weights,
 
 // Selects options.num_points vertices. `segment_weights` (one per segment) are used with
 // QuotaMode::kMotion; with kArea the segment areas are. Throws InvalidInput (N below the number
-// of characteristic points or above the vertex count, a characteristic point outside the mesh).
+// of characteristic points or above the vertex count, a characteristic point outside the mesh,
+// the rom-greedy strategy).
 Selection SelectFeaturePoints(const VertexAdjacency& adjacency, const PositionsD& positions,
                               const Eigen::VectorXd& vertex_areas, const Segmentation& segments,
                               const std::vector<CharacteristicPoint>& characteristic,

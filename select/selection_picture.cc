@@ -15,6 +15,7 @@ Rgb RoleColour(PointRole role) {
     case PointRole::kEdge: return {255, 150, 0};
     case PointRole::kFarthest: return {255, 255, 255};
     case PointRole::kSample: return {255, 255, 255};
+    case PointRole::kGreedy: return {20, 170, 60};
   }
   return {255, 255, 255};
 }
@@ -62,7 +63,8 @@ void WriteSelectionPicture(const std::string& path, const Mesh& mesh,
        {std::pair<const char*, PointRole>("landmark", PointRole::kLandmark),
         {"deepest", PointRole::kDeepest},
         {"edge", PointRole::kEdge},
-        {"farthest / sampled", PointRole::kFarthest}}) {
+        {"farthest / sampled", PointRole::kFarthest},
+        {"rom-greedy round", PointRole::kGreedy}}) {
     FillDisc(image, 20, y + 6, 6, RoleColour(role));
     DrawText(image, 32, y, label, {0, 0, 0}, 2);
     y += 22;

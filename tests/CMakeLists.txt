@@ -47,6 +47,8 @@ facecap_add_test(landmarks_file_test core/landmarks_file_test.cc)
 facecap_add_test(synthetic_surfaces_test core/synthetic_surfaces_test.cc)
 facecap_add_test(curvature_cli_test app/curvature_cli_test.cc)
 facecap_add_test(select_stage_test select/select_stage_test.cc LIBS facecap_select)
+facecap_add_test(select_rom_greedy_test select/select_rom_greedy_test.cc
+  LIBS facecap_select facecap_capture nlohmann_json::nlohmann_json)
 facecap_add_test(camera_rig_test capture/camera_rig_test.cc LIBS facecap_capture facecap_opencv)
 facecap_add_test(appearance_test capture/appearance_test.cc LIBS facecap_capture)
 facecap_add_test(rig_renderer_test capture/rig_renderer_test.cc LIBS facecap_capture TBB::tbb)
