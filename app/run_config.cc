@@ -305,6 +305,8 @@ std::vector<KeyEntry> MakeTable() {
                   "Poisson threads (-1 = all cores)"),
       FACECAP_NUM(double, reconstruct, cleanup.max_distance_mm, 0, 1e4,
                   "keep faces whose vertices lie within this of a fused point, mm"),
+      FACECAP_NUM(double, reconstruct, cleanup.max_hole_perimeter_mm, 0, 1e4,
+                  "but keep enclosed gaps of such faces shorter than this around, mm (0 = none)"),
       FACECAP_NUM(bool, reconstruct, cleanup.keep_largest_component, 0, 0,
                   "keep only the connected component of largest area"),
       FACECAP_NUM(int, reconstruct, cleanup.target_vertices, 0, 1e8,

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/log.h"
 #include "core/mesh_check.h"
 
 namespace facecap {
@@ -25,6 +26,10 @@ namespace {
 // Faces whose area is below this times the squared mean edge length are degenerate. 100 times
 // CheckMesh's default, so that whatever survives passes it.
 constexpr double kDegenerateAreaRatio = 1e-8;
+
+// A degenerate face whose shortest edge is below this times the mean edge length is welded
+// (its edge collapsed) rather than removed.
+constexpr double kWeldLengthRatio = 1e-3;
 
 std::string Field(const char* name) { return std::string("MeshCleanupOptions.") + name; }
 
@@ -95,6 +100,35 @@ int RemoveDegenerate(Soup& soup) {
   }
   const double mean_edge = edge_sum / std::max(1, edges);
   const double min_area = kDegenerateAreaRatio * mean_edge * mean_edge;
+  // A degenerate face with a vanishing edge (Poisson's marching cubes leaves near-coincident
+  // vertices: 1e-5 mm on the default session) is welded shut: the edge's two vertices become
+  // one, so that it and its neighbour across that edge go without leaving a hole. Measured there:
+  // 2 of the 3 degenerate faces, each otherwise a 3-edge hole.
+  std::vector<int> weld(soup.positions.rows());
+  std::iota(weld.begin(), weld.end(), 0);
+  bool welded = false;
+  for (size_t f = 0; f < soup.triangles.size(); ++f) {
+    if (!soup.alive[f] || soup.Area(static_cast<int>(f)) > min_area) continue;
+    const auto& t = soup.triangles[f];
+    int shortest = 0;
+    double length = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < 3; ++k) {
+      const double l = (soup.P(t[k]) - soup.P(t[(k + 1) % 3])).norm();
+      if (l < length) length = l, shortest = k;
+    }
+    if (!(length < kWeldLengthRatio * mean_edge)) continue;
+    int a = t[shortest], b = t[(shortest + 1) % 3];
+    while (weld[a] != a) a = weld[a];
+    while (weld[b] != b) b = weld[b];
+    if (a != b) weld[std::max(a, b)] = std::min(a, b), welded = true;
+  }
+  if (welded) {
+    for (size_t f = 0; f < soup.triangles.size(); ++f) {
+      for (int& v : soup.triangles[f]) {
+        while (weld[v] != v) v = weld[v];
+      }
+    }
+  }
   int removed = 0;
   for (size_t f = 0; f < soup.triangles.size(); ++f) {
     if (!soup.alive[f]) continue;
@@ -285,6 +319,75 @@ Mesh RepairAndBuild(Soup& soup, const MeshCleanupOptions& options, MeshCleanupRe
   }
 }
 
+// Step 2's exception: regions of far faces (connected through edges between far faces) that
+// kept faces enclose with a short outline are unflagged. A region touching the mesh's boundary
+// or a non-manifold edge is not enclosed (Poisson's hull beyond the face, or a part the repairs
+// would cut); a region shared with no kept face (a hull of its own) has no outline and goes.
+void KeepEnclosedGaps(const Soup& soup, std::vector<uint8_t>& far,
+                      const MeshCleanupOptions& options, MeshCleanupReport& report) {
+  if (!(options.max_hole_perimeter_mm > 0.0)) return;
+  const int faces = static_cast<int>(soup.triangles.size());
+  std::vector<std::pair<uint64_t, int>> edges;
+  for (int f = 0; f < faces; ++f) {
+    if (!soup.alive[f]) continue;
+    const auto& t = soup.triangles[f];
+    for (int k = 0; k < 3; ++k) edges.push_back({EdgeKey(t[k], t[(k + 1) % 3]), f});
+  }
+  std::sort(edges.begin(), edges.end());
+  UnionFind regions(faces);
+  struct Rim {
+    int far_face;
+    double length_mm;
+  };
+  std::vector<Rim> rims;         // edges between a far and a kept face
+  std::vector<int> open_faces;   // far faces on the boundary or at a non-manifold edge
+  for (size_t i = 0; i < edges.size();) {
+    size_t j = i;
+    while (j < edges.size() && edges[j].first == edges[i].first) ++j;
+    const size_t count = j - i;
+    if (count == 2) {
+      const int f = edges[i].second, g = edges[i + 1].second;
+      if (far[f] && far[g]) {
+        regions.Unite(f, g);
+      } else if (far[f] != far[g]) {
+        const int a = static_cast<int>(edges[i].first >> 32);
+        const int b = static_cast<int>(edges[i].first & 0xffffffffu);
+        rims.push_back({far[f] ? f : g, (soup.P(a) - soup.P(b)).norm()});
+      }
+    } else {
+      for (size_t k = i; k < j; ++k) {
+        if (far[edges[k].second]) open_faces.push_back(edges[k].second);
+      }
+    }
+    i = j;
+  }
+  std::vector<double> perimeter(faces, 0.0), area(faces, 0.0);
+  std::vector<uint8_t> open(faces, 0);
+  for (const Rim& rim : rims) perimeter[regions.Find(rim.far_face)] += rim.length_mm;
+  for (int f : open_faces) open[regions.Find(f)] = 1;
+  for (int f = 0; f < faces; ++f) {
+    if (soup.alive[f] && far[f]) area[regions.Find(f)] += soup.Area(f);
+  }
+  std::vector<uint8_t> keep(faces, 0);
+  for (int f = 0; f < faces; ++f) {
+    if (!soup.alive[f] || !far[f] || regions.Find(f) != f) continue;
+    // The area bound refuses a bubble of spurious surface behind a small neck.
+    const double p = perimeter[f];
+    if (!open[f] && p > 0.0 && p < options.max_hole_perimeter_mm &&
+        area[f] <= 2.0 * p * p / (4.0 * M_PI)) {
+      keep[f] = 1;
+      ++report.bridged_gaps;
+      report.bridged_area_mm2 += area[f];
+    }
+  }
+  for (int f = 0; f < faces; ++f) {
+    if (soup.alive[f] && far[f] && keep[regions.Find(f)]) {
+      far[f] = 0;
+      ++report.bridged_faces;
+    }
+  }
+}
+
 // nanoflann's view of the supporting points.
 struct PointCloud {
   const PositionsF& points;
@@ -399,6 +502,10 @@ void MeshCleanupOptions::Check() const {
     throw InvalidInput(Field("target_vertices") + " must be 0 (no decimation) or at least 4 (got " +
                        std::to_string(target_vertices) + ")");
   }
+  if (!(max_hole_perimeter_mm >= 0.0) || !std::isfinite(max_hole_perimeter_mm)) {
+    throw InvalidInput(Field("max_hole_perimeter_mm") + " must be >= 0 (got " +
+                       FormatNumber(max_hole_perimeter_mm) + ")");
+  }
   if (!(boundary_weight >= 0.0) || !std::isfinite(boundary_weight)) {
     throw InvalidInput(Field("boundary_weight") + " must be >= 0 (got " +
                        FormatNumber(boundary_weight) + ")");
@@ -412,13 +519,47 @@ void MeshCleanupOptions::Check() const {
 std::string MeshCleanupReport::Summary() const {
   std::ostringstream out;
   out << "mesh cleanup: " << input_vertices << " vertices, " << input_faces << " faces in; removed "
-      << far_faces << " faces far from the points, " << small_component_faces << " in "
+      << far_faces << " faces far from the points (" << bridged_faces << " more in "
+      << bridged_gaps << " small enclosed gaps kept), " << small_component_faces << " in "
       << std::max(0, components - 1) << " smaller components, "
       << nonmanifold_edge_faces + nonmanifold_vertex_faces + reader_nonmanifold_faces
       << " at non-manifold edges or vertices, " << degenerate_faces << " degenerate; "
       << vertices_before_decimation << " -> " << output_vertices << " vertices, " << output_faces
-      << " faces out";
+      << " faces out, " << holes << " holes left ("
+      << (holes > 0 ? FormatFixed(smallest_hole_perimeter_mm, 1) + "-" +
+                          FormatFixed(largest_hole_perimeter_mm, 1) + " mm around"
+                    : std::string("none"))
+      << ")";
   return out.str();
+}
+
+std::vector<BoundaryLoop> FindBoundaryLoops(const Mesh& mesh) {
+  std::vector<uint8_t> seen(mesh.n_halfedges(), 0);
+  std::vector<BoundaryLoop> loops;
+  for (const auto start : mesh.halfedges()) {
+    if (!mesh.is_boundary(start) || seen[start.idx()]) continue;
+    BoundaryLoop loop;
+    auto h = start;
+    do {
+      seen[h.idx()] = 1;
+      loop.vertices.push_back(mesh.from_vertex_handle(h).idx());
+      h = mesh.next_halfedge_handle(h);
+    } while (h != start && !seen[h.idx()]);
+    const size_t n = loop.vertices.size();
+    for (int v : loop.vertices) loop.centroid_mm += mesh.point(Mesh::VertexHandle(v));
+    loop.centroid_mm /= static_cast<double>(n);
+    for (size_t i = 0; i < n; ++i) {
+      const Eigen::Vector3d a = mesh.point(Mesh::VertexHandle(loop.vertices[i]));
+      const Eigen::Vector3d b = mesh.point(Mesh::VertexHandle(loop.vertices[(i + 1) % n]));
+      loop.perimeter_mm += (b - a).norm();
+      loop.area_mm2 += 0.5 * (a - loop.centroid_mm).cross(b - loop.centroid_mm).norm();
+    }
+    loops.push_back(std::move(loop));
+  }
+  std::stable_sort(loops.begin(), loops.end(), [](const BoundaryLoop& x, const BoundaryLoop& y) {
+    return x.perimeter_mm > y.perimeter_mm;
+  });
+  return loops;
 }
 
 Mesh CleanupMesh(const Mesh& mesh, const PositionsF& support_points_mm,
@@ -461,10 +602,15 @@ Mesh CleanupMesh(const Mesh& mesh, const PositionsF& support_points_mm,
     nearest = std::min(nearest, distance[v]);
   }
   const float limit = static_cast<float>(options.max_distance_mm);
+  std::vector<uint8_t> far(soup.triangles.size(), 0);
   for (size_t f = 0; f < soup.triangles.size(); ++f) {
     if (!soup.alive[f]) continue;
     const auto& t = soup.triangles[f];
-    if (distance[t[0]] > limit || distance[t[1]] > limit || distance[t[2]] > limit) {
+    far[f] = distance[t[0]] > limit || distance[t[1]] > limit || distance[t[2]] > limit;
+  }
+  KeepEnclosedGaps(soup, far, options, report);
+  for (size_t f = 0; f < soup.triangles.size(); ++f) {
+    if (soup.alive[f] && far[f]) {
       soup.alive[f] = 0;
       ++report.far_faces;
     }
@@ -489,6 +635,15 @@ Mesh CleanupMesh(const Mesh& mesh, const PositionsF& support_points_mm,
   }
   report.output_vertices = static_cast<int>(result.n_vertices());
   report.output_faces = static_cast<int>(result.n_faces());
+  const std::vector<BoundaryLoop> loops = FindBoundaryLoops(result);
+  for (size_t i = 1; i < loops.size(); ++i) {
+    ++report.holes;
+    report.holes_area_mm2 += loops[i].area_mm2;
+  }
+  if (loops.size() > 1) {
+    report.largest_hole_perimeter_mm = loops[1].perimeter_mm;
+    report.smallest_hole_perimeter_mm = loops.back().perimeter_mm;
+  }
   CheckMesh(result, "the cleaned mesh");
   if (report_out) *report_out = report;
   return result;

@@ -209,6 +209,13 @@ nlohmann::json ResultJson(const ReconstructResult& r, const SessionConfig& sessi
   j["poisson_vertices"] = r.poisson_vertices;
   j["cleanup"] = {{"input_vertices", r.cleanup.input_vertices},
                   {"far_faces", r.cleanup.far_faces},
+                  {"bridged_gaps", r.cleanup.bridged_gaps},
+                  {"bridged_faces", r.cleanup.bridged_faces},
+                  {"bridged_area_mm2", r.cleanup.bridged_area_mm2},
+                  {"holes", r.cleanup.holes},
+                  {"holes_area_mm2", r.cleanup.holes_area_mm2},
+                  {"largest_hole_perimeter_mm", r.cleanup.largest_hole_perimeter_mm},
+                  {"smallest_hole_perimeter_mm", r.cleanup.smallest_hole_perimeter_mm},
                   {"components", r.cleanup.components},
                   {"small_component_faces", r.cleanup.small_component_faces},
                   {"vertices_before_decimation", r.cleanup.vertices_before_decimation},

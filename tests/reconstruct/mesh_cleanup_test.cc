@@ -122,7 +122,7 @@ int BoundaryLoopCount(const Mesh& mesh) {
 }
 
 // The vertices of the mesh's single boundary loop in order (the boundary halfedges' direction).
-std::vector<int> BoundaryLoop(const Mesh& mesh) {
+std::vector<int> FirstBoundaryLoop(const Mesh& mesh) {
   for (const auto heh : mesh.halfedges()) {
     if (!mesh.is_boundary(heh)) continue;
     std::vector<int> loop;
@@ -166,7 +166,7 @@ class MeshCleanupTest : public ::testing::Test {
     // points, as Poisson's surface does right beyond the data), then backwards and inwards to a
     // cap 160 mm behind the face. The boundary halfedges run b_i -> b_i+1 outside the face, so the
     // bag's triangles use them in that direction and the whole is one closed, oriented surface.
-    const std::vector<int> loop = BoundaryLoop(truth);
+    const std::vector<int> loop = FirstBoundaryLoop(truth);
     boundary_vertices_ = static_cast<int>(loop.size());
     const int m = static_cast<int>(loop.size());
     Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
@@ -420,6 +420,136 @@ TEST(MeshCleanupOptionsTest, CheckNamesTheBadField) {
   o = MeshCleanupOptions();
   o.max_normal_deviation_degrees = 0.0;
   expect_bad(o, "max_normal_deviation_degrees");
+  o = MeshCleanupOptions();
+  o.max_hole_perimeter_mm = -1.0;
+  expect_bad(o, "max_hole_perimeter_mm");
+  o.max_hole_perimeter_mm = NAN;
+  expect_bad(o, "max_hole_perimeter_mm");
+  o.max_hole_perimeter_mm = 0.0;
+  EXPECT_NO_THROW(o.Check());
+}
+
+// Gaps in the supporting points, as stereo leaves them: a paraboloid cap (a stand-in for Poisson's
+// surface, 0.5 mm grid) whose points cover a disc of radius 30 mm with discs punched out. The
+// faces with a vertex farther than max_distance_mm d from the points go, so a gap of radius r
+// becomes a hole of radius about r - d + a quarter of the grid step: two small gaps (radius 2
+// and 2.5 mm: holes about 9 and 13 mm around), a nostril-like one (radius 7.5: 54 mm) and a
+// mouth-like ellipse (16 x 7 mm: 81 mm). Beyond the disc the surface runs on to the mesh's own boundary:
+// that is no gap, it goes (the outline, about 2 pi 31.25 mm).
+TEST(MeshCleanupGapsTest, SmallEnclosedGapsStayTheMouthAndTheOutlineStayOpen) {
+  const SyntheticSurface cap = MakeParaboloid(100.0, 40.0, 161);
+  const PositionsD positions = MeshPositions(cap.mesh);
+  struct Gap {
+    double x, y, rx, ry;
+    bool bridged;
+  };
+  const std::vector<Gap> gaps = {{-15, 10, 2.0, 2.0, true},
+                                 {10, -10, 2.5, 2.5, true},
+                                 {15, 12, 7.5, 7.5, false},
+                                 {-2, -20, 16.0, 7.0, false}};
+  std::vector<Eigen::Vector3f> kept;
+  for (Eigen::Index v = 0; v < positions.rows(); ++v) {
+    const double x = positions(v, 0), y = positions(v, 1);
+    if (std::hypot(x, y) > 30.0) continue;
+    bool inside = false;
+    for (const Gap& g : gaps) {
+      inside |= std::hypot((x - g.x) / g.rx, (y - g.y) / g.ry) < 1.0;
+    }
+    if (!inside) kept.push_back(positions.row(v).transpose().cast<float>());
+  }
+  PositionsF points(kept.size(), 3);
+  for (size_t i = 0; i < kept.size(); ++i) points.row(i) = kept[i].transpose();
+  MeshCleanupOptions base;
+  base.max_distance_mm = 1.0;  // as the reconstruct stage
+  const double d = base.max_distance_mm;
+  const double shrink = d - 0.25;  // the hole's outline lies this much inside the gap's
+  // Ramanujan's ellipse perimeter, times 1.15 for the zigzag of an outline along the grid's
+  // edges and diagonals.
+  auto expected_perimeter = [shrink](const Gap& g) {
+    const double a = g.rx - shrink, b = g.ry - shrink;
+    return 1.15 * M_PI * (3 * (a + b) - std::sqrt((3 * a + b) * (a + 3 * b)));
+  };
+  // The hole (or outline) whose centroid lies nearest to (x, y).
+  auto nearest_loop = [](const std::vector<BoundaryLoop>& loops, double x, double y) {
+    size_t best = 0;
+    for (size_t i = 1; i < loops.size(); ++i) {
+      if (std::hypot(loops[i].centroid_mm.x() - x, loops[i].centroid_mm.y() - y) <
+          std::hypot(loops[best].centroid_mm.x() - x, loops[best].centroid_mm.y() - y))
+        best = i;
+    }
+    return loops[best];
+  };
+
+  double hole_area = 0.0;  // the small gaps' holes (fan areas) without bridging
+  {
+    SCOPED_TRACE("without bridging every gap is a hole of the expected perimeter");
+    MeshCleanupOptions options = base;
+    options.max_hole_perimeter_mm = 0.0;
+    MeshCleanupReport report;
+    const Mesh mesh = CleanupMesh(cap.mesh, points, options, &report);
+    const std::vector<BoundaryLoop> loops = FindBoundaryLoops(mesh);
+    ASSERT_EQ(loops.size(), 5u);
+    EXPECT_EQ(report.holes, 4);
+    EXPECT_EQ(report.bridged_gaps, 0);
+    EXPECT_NEAR(loops[0].perimeter_mm, 1.15 * 2 * M_PI * (30.0 + d), 0.1 * 2 * M_PI * 30.0);
+    EXPECT_LT(std::hypot(loops[0].centroid_mm.x(), loops[0].centroid_mm.y()), 1.0);
+    for (const Gap& g : gaps) {
+      const BoundaryLoop loop = nearest_loop(loops, g.x, g.y);
+      EXPECT_LT(std::hypot(loop.centroid_mm.x() - g.x, loop.centroid_mm.y() - g.y), 0.5);
+      // Measured 1.04-1.27 times the expectation (the smaller, the coarser the outline).
+      EXPECT_NEAR(loop.perimeter_mm, expected_perimeter(g), 0.3 * expected_perimeter(g))
+          << "gap at " << g.x << ", " << g.y;
+      if (g.bridged) hole_area += loop.area_mm2;
+
+    }
+    EXPECT_NEAR(report.largest_hole_perimeter_mm, expected_perimeter(gaps[3]),
+                0.3 * expected_perimeter(gaps[3]));
+    EXPECT_NO_THROW(CheckMesh(mesh, "cleaned"));
+  }
+  for (const int target : {0, 4000}) {
+    SCOPED_TRACE("the default bridges the small gaps only; target_vertices " +
+                 std::to_string(target));
+    MeshCleanupOptions options = base;
+    options.target_vertices = target;
+    MeshCleanupReport report;
+    const Mesh mesh = CleanupMesh(cap.mesh, points, options, &report);
+    EXPECT_NO_THROW(CheckMesh(mesh, "cleaned"));
+    for (const auto vh : mesh.vertices()) ASSERT_TRUE(mesh.is_manifold(vh));
+    const std::vector<BoundaryLoop> loops = FindBoundaryLoops(mesh);
+    ASSERT_EQ(loops.size(), 3u);  // the outline, the nostril and the mouth
+    EXPECT_EQ(report.holes, 2);
+    EXPECT_EQ(report.bridged_gaps, 2);
+    for (const Gap& g : gaps) {
+      const BoundaryLoop loop = nearest_loop(loops, g.x, g.y);
+      const double distance = std::hypot(loop.centroid_mm.x() - g.x, loop.centroid_mm.y() - g.y);
+      if (g.bridged) {
+        EXPECT_GT(distance, 10.0) << "gap at " << g.x << ", " << g.y << " is still open";
+      } else {
+        EXPECT_LT(distance, 0.5) << "gap at " << g.x << ", " << g.y << " was closed";
+      }
+    }
+    // What spans the small holes is what was cut out of them.
+    EXPECT_NEAR(report.bridged_area_mm2, hole_area, 0.05 * hole_area);
+    EXPECT_NEAR(report.smallest_hole_perimeter_mm, expected_perimeter(gaps[2]),
+                0.3 * expected_perimeter(gaps[2]));
+    // The surface across the bridged gaps is the input's: every vertex still on the cap.
+    for (const auto vh : mesh.vertices()) {
+      const Eigen::Vector3d p = mesh.point(vh);
+      ASSERT_NEAR(p.z(), -(p.x() * p.x() + p.y() * p.y()) / 200.0, 0.05);
+    }
+    if (target > 0) {
+      EXPECT_EQ(static_cast<int>(mesh.n_vertices()), target);
+    }
+  }
+  {
+    SCOPED_TRACE("a threshold above the nostril's perimeter closes it too, not the mouth");
+    MeshCleanupOptions options = base;
+    options.max_hole_perimeter_mm = 70.0;
+    MeshCleanupReport report;
+    const Mesh mesh = CleanupMesh(cap.mesh, points, options, &report);
+    EXPECT_EQ(FindBoundaryLoops(mesh).size(), 2u);
+    EXPECT_EQ(report.bridged_gaps, 3);
+  }
 }
 
 // Two fans meeting at one interior vertex (a bowtie made by trimming): the larger fan stays.
