@@ -379,6 +379,42 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
   regions.bumps.push_back({target_at("pronasale"), options.nose_inner * target_en,
                            options.nose_outer * target_en, nose.ratio, "nose"});
 
+  // The lids' axes: per eye, the rotation taking the source's palpebrale inferius -> superius
+  // direction (after the landmark rotation) onto the target's, faded out with the eye's bump.
+  struct LidTurn {
+    Eigen::Vector3d centre;
+    double inner, outer;
+    Eigen::Quaterniond turn;
+  };
+  std::vector<LidTurn> lid_turns;
+  if (options.align_lids) {
+    for (const char* side : {"left", "right"}) {
+      const std::string sup = std::string("palpebrale_superius_") + side;
+      const std::string inf = std::string("palpebrale_inferius_") + side;
+      if (!source_lm.count(sup) || !source_lm.count(inf) || !target_lm.count(sup) ||
+          !target_lm.count(inf)) {
+        continue;
+      }
+      const Eigen::Vector3d us = similarity.rotation * (source_at(sup) - source_at(inf));
+      const Eigen::Vector3d ut = target_at(sup) - target_at(inf);
+      if (us.norm() <= 0.0 || ut.norm() <= 0.0) continue;
+      const Regions::Bumped& eye = regions.bumps[side == std::string("left") ? 0 : 1];
+      lid_turns.push_back({eye.centre, eye.inner, eye.outer,
+                           Eigen::Quaterniond::FromTwoVectors(us, ut)});
+      result.lid_turn_degrees.push_back(
+          Eigen::AngleAxisd(lid_turns.back().turn).angle() * 180.0 / M_PI);
+    }
+  }
+  // Region scale times the lids' turn times the landmark rotation, at a target point.
+  auto transfer_at = [&](const Eigen::Vector3d& p) -> Eigen::Matrix3d {
+    Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+    for (const LidTurn& l : lid_turns) {
+      const double g = Bump((p - l.centre).norm(), l.inner, l.outer);
+      if (g > 0.0) q = Eigen::Quaterniond::Identity().slerp(g, l.turn) * q;
+    }
+    return regions.At(p) * q.toRotationMatrix() * similarity.rotation;
+  };
+
   // 2-4. Transfer of the feature points' motion.
   const PositionsD target_normals = VertexNormals(target_triangles, target_rest);
   const PositionsD source_normals = VertexNormals(MeshTriangles(seq.topology()), source_rest);
@@ -401,7 +437,7 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
     }
     const double scale = regions.At(Row(target_rest, t));
     result.feature_scale[i] = scale;
-    frame_of[i] = scale * align * similarity.rotation;
+    frame_of[i] = align * transfer_at(Row(target_rest, t));
     scale_sum += scale;
     result.scale_min = std::min(result.scale_min, scale);
     result.scale_max = std::max(result.scale_max, scale);
@@ -498,7 +534,7 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
       c.vertex = t;
       for (int k = 0; k < 3; ++k) c.corners[k] = source_triangles(hit.triangle, k);
       c.barycentric = hit.barycentric;
-      c.transfer = regions.At(p) * similarity.rotation;
+      c.transfer = transfer_at(p);
       c.region = -1;
       for (const Regions::Bumped& b : regions.bumps) {
         const std::string name = b.region;
@@ -625,8 +661,13 @@ std::string RetargetResult::ToText() const {
   if (nonrigid_icp) out << ", non-rigid ICP " << FormatFixed(icp_rms, 2) << " RMS";
   out << "\n  ratios (target / source):";
   for (const RetargetRatio& r : ratios) out << " " << r.region << " " << FormatFixed(r.ratio, 3);
-  out << "; per-point scale " << FormatFixed(scale_min, 3) << " .. " << FormatFixed(scale_max, 3)
-      << "\n";
+  out << "; per-point scale " << FormatFixed(scale_min, 3) << " .. " << FormatFixed(scale_max, 3);
+  if (!lid_turn_degrees.empty()) {
+    out << "; lid axes turned";
+    for (double d : lid_turn_degrees) out << " " << FormatFixed(d, 1);
+    out << " degrees";
+  }
+  out << "\n";
   for (const RetargetMeasure& m : measures) {
     out << "  " << m.name << ": peak frame " << m.source_peak_frame << " -> "
         << m.target_peak_frame << ", distance " << FormatFixed(m.source_distance.front(), 2)
@@ -849,8 +890,10 @@ RetargetResult RunRetarget(const RetargetJob& job) {
                        {"relative", d.relative}});
     }
     j["dense_check"] = dense;
+    j["lid_turn_degrees"] = result.lid_turn_degrees;
     j["options"] = {{"nonrigid_icp", job.options.nonrigid_icp},
                     {"align_normals", job.options.align_normals},
+                    {"align_lids", job.options.align_lids},
                     {"eye_inner", job.options.eye_inner},
                     {"eye_outer", job.options.eye_outer},
                     {"mouth_inner", job.options.mouth_inner},

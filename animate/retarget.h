@@ -17,7 +17,8 @@
 //      displacements left are the expression.
 //   3. Transfer. Each feature point's displacement is turned into the target's frame by the
 //      similarity's rotation (with `align_normals`, then by the smallest rotation that takes the
-//      source's vertex normal so rotated onto the target's vertex normal), and scaled by
+//      source's vertex normal so rotated onto the target's vertex normal; near the eyes, with
+//      `align_lids`, by the rotation between the two faces' lid axes), and scaled by
 //      the region's anthropometric ratio target/source: the eyes by the intercanthal width (en-en),
 //      the mouth by the mouth width (ch-ch; the face's ratio when a face lacks the cheilia), the
 //      nose by the nose length (pronasale to the inner corners' midpoint; times the nose width
@@ -63,6 +64,14 @@ struct RetargetOptions {
   // and 0.907 / 0.959 (mouth 1.000 / 0.996 and 1.016 / 1.009); normals averaged over 2-16 mm
   // first did not close the gap (0.913-0.935).
   bool align_normals = false;
+  // Turn the eye region's displacements by the rotation taking the source's lid axis
+  // (palpebrale inferius to superius, after the landmark rotation) onto the target's, fully
+  // within the eye's inner radius and fading out to its outer one, when both faces name those
+  // landmarks: a lid closing along its own axis closes the target's along the target's.
+  // Measured (docs/retarget.md), eye closure agreement without / with: test 0.948 / 0.962 and
+  // 0.968 / 0.971; default session 0.882 / 0.978 and 0.983 / 1.022 (the detected left lid
+  // landmarks 1 mm off, the axes turned 13 degrees); the mouth unchanged.
+  bool align_lids = true;
   // Region radii (inner: full region ratio; outer: none), relative to the target's intercanthal
   // width (eyes, nose) or mouth width (mouth). Eye regions are centred at the eye (midpoint of
   // endocanthion and exocanthion, or 0.7 en-en outside the inner corner without exocanthia),
@@ -176,6 +185,7 @@ struct RetargetResult {
   std::string cut_note;
   // Per target feature point: its region scale (min, mean, max over the points).
   double scale_min = 1, scale_mean = 1, scale_max = 1;
+  std::vector<double> lid_turn_degrees;  // per eye with both lid landmarks on both faces
   std::vector<double> feature_scale;
   std::vector<RetargetMeasure> measures;
   std::vector<RetargetDenseCheck> dense_checks;

@@ -550,6 +550,8 @@ std::vector<KeyEntry> MakeTable() {
                   "refine the landmark warp onto the target surface by non-rigid ICP"),
       FACECAP_NUM(bool, retarget, options.align_normals, 0, 0,
                   "turn displacements by the source-to-target vertex normal rotation"),
+      FACECAP_NUM(bool, retarget, options.align_lids, 0, 0,
+                  "turn the eyes' displacements by the source-to-target lid axis rotation"),
       FACECAP_NUM(bool, retarget, options.cut, 0, 0,
                   "cut the target's graph along the lips and lids for its dense motion"),
       FACECAP_NUM(double, retarget, options.max_projection, 0.001, 100,
