@@ -245,16 +245,22 @@ void RepairTopology(Soup& soup, MeshCleanupReport& report) {
   }
 }
 
-// Connected components through shared edges; keeps the one of largest area.
-void KeepLargestComponent(Soup& soup, bool keep_largest, MeshCleanupReport& report) {
-  const int faces = static_cast<int>(soup.triangles.size());
+// Every live face's edges as (EdgeKey, face), sorted: the faces sharing an edge are neighbours.
+std::vector<std::pair<uint64_t, int>> SortedFaceEdges(const Soup& soup) {
   std::vector<std::pair<uint64_t, int>> edges;
-  for (int f = 0; f < faces; ++f) {
+  for (int f = 0; f < static_cast<int>(soup.triangles.size()); ++f) {
     if (!soup.alive[f]) continue;
     const auto& t = soup.triangles[f];
     for (int k = 0; k < 3; ++k) edges.push_back({EdgeKey(t[k], t[(k + 1) % 3]), f});
   }
   std::sort(edges.begin(), edges.end());
+  return edges;
+}
+
+// Connected components through shared edges; keeps the one of largest area.
+void KeepLargestComponent(Soup& soup, bool keep_largest, MeshCleanupReport& report) {
+  const int faces = static_cast<int>(soup.triangles.size());
+  const std::vector<std::pair<uint64_t, int>> edges = SortedFaceEdges(soup);
   UnionFind components(faces);
   for (size_t i = 1; i < edges.size(); ++i) {
     if (edges[i].first == edges[i - 1].first)
@@ -327,13 +333,7 @@ void KeepEnclosedGaps(const Soup& soup, std::vector<uint8_t>& far,
                       const MeshCleanupOptions& options, MeshCleanupReport& report) {
   if (!(options.max_hole_perimeter_mm > 0.0)) return;
   const int faces = static_cast<int>(soup.triangles.size());
-  std::vector<std::pair<uint64_t, int>> edges;
-  for (int f = 0; f < faces; ++f) {
-    if (!soup.alive[f]) continue;
-    const auto& t = soup.triangles[f];
-    for (int k = 0; k < 3; ++k) edges.push_back({EdgeKey(t[k], t[(k + 1) % 3]), f});
-  }
-  std::sort(edges.begin(), edges.end());
+  const std::vector<std::pair<uint64_t, int>> edges = SortedFaceEdges(soup);
   UnionFind regions(faces);
   struct Rim {
     int far_face;
