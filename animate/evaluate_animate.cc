@@ -166,16 +166,6 @@ void LayoutStats(const VertexAdjacency& graph, const PositionsD& neutral,
   row->separation_min_mm = *std::min_element(nearest.begin(), nearest.end()) * mm_per_unit;
 }
 
-std::vector<PositionsD> FeatureRows(const std::vector<PositionsD>& frames,
-                                    const std::vector<int>& vertices) {
-  std::vector<PositionsD> out(frames.size());
-  for (size_t f = 0; f < frames.size(); ++f) {
-    out[f].resize(vertices.size(), 3);
-    for (size_t i = 0; i < vertices.size(); ++i) out[f].row(i) = frames[f].row(vertices[i]);
-  }
-  return out;
-}
-
 std::vector<PositionsD> ToDouble(const MeshSequence& s) {
   std::vector<PositionsD> out(s.num_frames());
   for (int f = 0; f < s.num_frames(); ++f) out[f] = s.Frame(f).cast<double>();

@@ -47,15 +47,8 @@ GreedyFrames PrepareGreedyFrames(const PositionsD& neutral, const std::vector<Po
   GreedyFrames out;
   out.neutral = neutral;
   const int f_count = static_cast<int>(frames.size());
-  // Displacements from the neutral after a rigid fit onto it, one column per frame.
-  Eigen::MatrixXd data(3 * num_vertices, f_count);
-  tbb::parallel_for(0, f_count, [&](int f) {
-    const RigidTransform t = FitRigid(frames[f], neutral);
-    for (int v = 0; v < num_vertices; ++v) {
-      data.block<3, 1>(3 * v, f) =
-          t.Apply(frames[f].row(v).transpose()) - neutral.row(v).transpose();
-    }
-  });
+  // Positions after a rigid fit onto the neutral, one column per frame.
+  Eigen::MatrixXd data = AlignedFrameColumns(frames, neutral);
   const int kept = std::min(f_count, options.max_frames);
   std::vector<int> picked(kept);
   for (int i = 0; i < kept; ++i) {
@@ -103,7 +96,7 @@ GreedyFrames PrepareGreedyFrames(const PositionsD& neutral, const std::vector<Po
   for (int i = 0; i < kept; ++i) {
     out.frames[i].resize(num_vertices, 3);
     for (int v = 0; v < num_vertices; ++v) {
-      out.frames[i].row(v) = neutral.row(v) + selected.block<3, 1>(3 * v, i).transpose();
+      out.frames[i].row(v) = selected.block<3, 1>(3 * v, i).transpose();
     }
   }
   return out;
@@ -231,12 +224,8 @@ std::vector<GreedyPlacement> SelectGreedyLayouts(const Mesh& topology, const Ver
     // The interpolant of the current layout on the selection frames.
     const Stopwatch round_watch;
     const RbfInterpolator interpolator(topology, neutral, result.vertices, rbf, graph);
-    std::vector<PositionsD> inputs(f_count);
-    for (int f = 0; f < f_count; ++f) {
-      inputs[f].resize(current, 3);
-      for (int i = 0; i < current; ++i) inputs[f].row(i) = frames.frames[f].row(result.vertices[i]);
-    }
-    const std::vector<PositionsD> reconstructed = interpolator.ReconstructFrames(inputs);
+    const std::vector<PositionsD> reconstructed =
+        interpolator.ReconstructFrames(FeatureRows(frames.frames, result.vertices));
     tbb::parallel_for(0, num_vertices, [&](int v) {
       double e = 0;
       for (int f = 0; f < f_count; ++f) {

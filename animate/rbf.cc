@@ -460,4 +460,14 @@ MeshSequence RbfInterpolator::Reconstruct(const FeatureTrajectories& trajectorie
   return out;
 }
 
+std::vector<PositionsD> FeatureRows(const std::vector<PositionsD>& frames,
+                                    const std::vector<int>& vertices) {
+  std::vector<PositionsD> out(frames.size());
+  for (size_t f = 0; f < frames.size(); ++f) {
+    out[f].resize(vertices.size(), 3);
+    for (size_t i = 0; i < vertices.size(); ++i) out[f].row(i) = frames[f].row(vertices[i]);
+  }
+  return out;
+}
+
 }  // namespace facecap

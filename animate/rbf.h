@@ -94,4 +94,8 @@ class RbfInterpolator {
   double support_radius_ = 0;
 };
 
+// The interpolant's inputs: the rows `vertices` of every frame (#frames of #vertices by 3).
+std::vector<PositionsD> FeatureRows(const std::vector<PositionsD>& frames,
+                                    const std::vector<int>& vertices);
+
 }  // namespace facecap

@@ -1,5 +1,7 @@
 #include "animate/sensor_placement.h"
 
+#include <tbb/parallel_for.h>
+
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <algorithm>
@@ -36,21 +38,28 @@ void PadWithFarthestPoints(const VertexAdjacency& adjacency, const PositionsD& p
   }
 }
 
+Eigen::MatrixXd AlignedFrameColumns(const std::vector<PositionsD>& frames,
+                                    const PositionsD& reference) {
+  const int num_vertices = static_cast<int>(reference.rows());
+  const int f_count = static_cast<int>(frames.size());
+  Eigen::MatrixXd data(3 * num_vertices, f_count);
+  tbb::parallel_for(0, f_count, [&](int f) {
+    const RigidTransform t = FitRigid(frames[f], reference);
+    for (int v = 0; v < num_vertices; ++v) {
+      data.block<3, 1>(3 * v, f) = t.Apply(frames[f].row(v).transpose());
+    }
+  });
+  return data;
+}
+
 DeimPivots ComputeDeimPivots(const std::vector<PositionsD>& frames, const DeimOptions& options) {
   options.Check();
   if (frames.size() < 2) throw InvalidInput("deim: at least 2 training frames are needed");
   const int num_vertices = static_cast<int>(frames[0].rows());
   DeimPivots result;
   result.num_vertices = num_vertices;
-  // Frames rigidly aligned onto the first (all vertices, uniform weights), centred.
-  const int f_count = static_cast<int>(frames.size());
-  Eigen::MatrixXd data(3 * num_vertices, f_count);
-  for (int f = 0; f < f_count; ++f) {
-    const RigidTransform t = FitRigid(frames[f], frames[0]);
-    for (int v = 0; v < num_vertices; ++v) {
-      data.block<3, 1>(3 * v, f) = t.Apply(frames[f].row(v).transpose());
-    }
-  }
+  // Frames rigidly aligned onto the first, centred.
+  Eigen::MatrixXd data = AlignedFrameColumns(frames, frames[0]);
   const Eigen::VectorXd mean = data.rowwise().mean();
   data.colwise() -= mean;
   // Thin PCA through the small Gram matrix.

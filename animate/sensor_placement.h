@@ -39,6 +39,11 @@ struct DeimPivots {
   int num_vertices = 0;
 };
 DeimPivots ComputeDeimPivots(const std::vector<PositionsD>& frames, const DeimOptions& options);
+// The frames rigidly aligned onto `reference` (a fit over every vertex, uniform weights), one
+// column per frame: vertex v's x, y, z in rows 3v .. 3v + 2. The PCA of DEIM and of rom-greedy's
+// denoising work on these.
+Eigen::MatrixXd AlignedFrameColumns(const std::vector<PositionsD>& frames,
+                                    const PositionsD& reference);
 // SelectDeimPoints from precomputed pivots (the same result): padding along `adjacency` on
 // `positions` (training frame 0). Throws InvalidInput as SelectDeimPoints.
 DeimSelection SelectDeimPoints(const DeimPivots& pivots, const VertexAdjacency& adjacency,

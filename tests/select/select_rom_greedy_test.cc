@@ -31,12 +31,7 @@ namespace {
 double TrainingFreeRms(const Mesh& mesh, const PositionsD& rest, const std::vector<int>& points,
                        const std::vector<PositionsD>& test) {
   const RbfInterpolator rbf(mesh, rest, points, RbfOptions());
-  std::vector<PositionsD> inputs(test.size());
-  for (size_t f = 0; f < test.size(); ++f) {
-    inputs[f].resize(points.size(), 3);
-    for (size_t i = 0; i < points.size(); ++i) inputs[f].row(i) = test[f].row(points[i]);
-  }
-  const std::vector<PositionsD> out = rbf.ReconstructFrames(inputs);
+  const std::vector<PositionsD> out = rbf.ReconstructFrames(FeatureRows(test, points));
   double sum = 0;
   for (size_t f = 0; f < test.size(); ++f) sum += (out[f] - test[f]).rowwise().squaredNorm().sum();
   return std::sqrt(sum / (double(test.size()) * rest.rows()));
