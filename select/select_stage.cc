@@ -84,15 +84,8 @@ Selection SelectRomGreedy(const SelectJob& job, const MeshSequence& sequence,
   {
     const RbfInterpolator interpolator(sequence.topology(), neutral, placement.vertices, rbf,
                                        adjacency);
-    const int count = static_cast<int>(placement.vertices.size());
-    std::vector<PositionsD> inputs(selection_frames.frames.size());
-    for (size_t f = 0; f < inputs.size(); ++f) {
-      inputs[f].resize(count, 3);
-      for (int i = 0; i < count; ++i) {
-        inputs[f].row(i) = selection_frames.frames[f].row(placement.vertices[i]);
-      }
-    }
-    const std::vector<PositionsD> out = interpolator.ReconstructFrames(inputs);
+    const std::vector<PositionsD> out = interpolator.ReconstructFrames(
+        FeatureRows(selection_frames.frames, placement.vertices));
     double sum = 0;
     for (size_t f = 0; f < out.size(); ++f) {
       sum += (out[f] - selection_frames.frames[f]).rowwise().squaredNorm().sum();
@@ -109,16 +102,7 @@ Selection SelectRomGreedy(const SelectJob& job, const MeshSequence& sequence,
 
   Selection selection;
   std::vector<uint8_t> taken(sequence.num_vertices(), 0);
-  for (const auto& c : characteristic) {
-    if (taken[c.vertex]) continue;  // two landmarks on one vertex count once
-    taken[c.vertex] = 1;
-    FeaturePoint p;
-    p.vertex = c.vertex;
-    p.role = PointRole::kLandmark;
-    p.segment = segments.segment_of.empty() ? -1 : segments.segment_of[c.vertex];
-    p.name = c.name;
-    selection.points.push_back(p);
-  }
+  AddCharacteristicPoints(characteristic, segments, &selection, &taken);
   for (size_t i = 0; i < placement.vertices.size(); ++i) {
     const int v = placement.vertices[i];
     if (taken[v]) continue;

@@ -181,6 +181,27 @@ std::vector<int> LargestRemainderQuotas(const std::vector<double>& weights,
   return quota;
 }
 
+void AddCharacteristicPoints(const std::vector<CharacteristicPoint>& characteristic,
+                             const Segmentation& segments, Selection* selection,
+                             std::vector<uint8_t>* taken) {
+  const int n = static_cast<int>(taken->size());
+  for (const auto& c : characteristic) {
+    if (c.vertex < 0 || c.vertex >= n) {
+      throw InvalidInput("characteristic point " + c.name + " is vertex " +
+                         std::to_string(c.vertex) + ", outside the mesh of " + std::to_string(n) +
+                         " vertices");
+    }
+    if ((*taken)[c.vertex]) continue;  // two landmarks on one vertex count once
+    (*taken)[c.vertex] = 1;
+    FeaturePoint p;
+    p.vertex = c.vertex;
+    p.role = PointRole::kLandmark;
+    p.segment = segments.segment_of.empty() ? -1 : segments.segment_of[c.vertex];
+    p.name = c.name;
+    selection->points.push_back(p);
+  }
+}
+
 Selection SelectFeaturePoints(const VertexAdjacency& adjacency, const PositionsD& positions,
                               const Eigen::VectorXd& vertex_areas, const Segmentation& segments,
                               const std::vector<CharacteristicPoint>& characteristic,
@@ -193,21 +214,7 @@ Selection SelectFeaturePoints(const VertexAdjacency& adjacency, const PositionsD
   const int n = adjacency.num_vertices();
   std::vector<uint8_t> taken(n, 0);
   Selection selection;
-  for (const auto& c : characteristic) {
-    if (c.vertex < 0 || c.vertex >= n) {
-      throw InvalidInput("characteristic point " + c.name + " is vertex " +
-                         std::to_string(c.vertex) + ", outside the mesh of " + std::to_string(n) +
-                         " vertices");
-    }
-    if (taken[c.vertex]) continue;  // two landmarks on one vertex count once
-    taken[c.vertex] = 1;
-    FeaturePoint p;
-    p.vertex = c.vertex;
-    p.role = PointRole::kLandmark;
-    p.segment = segments.segment_of.empty() ? -1 : segments.segment_of[c.vertex];
-    p.name = c.name;
-    selection.points.push_back(p);
-  }
+  AddCharacteristicPoints(characteristic, segments, &selection, &taken);
   options.Check(n, static_cast<int>(selection.points.size()));
   const int remaining = options.num_points - static_cast<int>(selection.points.size());
   auto add = [&](int v, PointRole role, int segment) {

@@ -80,6 +80,13 @@ struct Selection {
 std::vector<int> LargestRemainderQuotas(const std::vector<double>& weights,
                                         const std::vector<int>& capacity, int total);
 
+// Appends the characteristic points to `selection` as landmark points (their segment from
+// `segments`, -1 without), a vertex two of them share once, and marks them in `taken` (one entry
+// per vertex). Throws InvalidInput for a point outside the mesh (`taken`'s size).
+void AddCharacteristicPoints(const std::vector<CharacteristicPoint>& characteristic,
+                             const Segmentation& segments, Selection* selection,
+                             std::vector<uint8_t>* taken);
+
 // Selects options.num_points vertices. `segment_weights` (one per segment) are used with
 // QuotaMode::kMotion; with kArea the segment areas are. Throws InvalidInput (N below the number
 // of characteristic points or above the vertex count, a characteristic point outside the mesh,
