@@ -129,12 +129,7 @@ int RunSelectCommand(int argc, char** argv) {
       }
     }
     options = flags.Defaults();
-    job.selection = options.selection;
-    job.analysis = options.analysis;
-    job.range_of_motion = options.range_of_motion;
-    job.range_of_motion_mode = options.range_of_motion_mode;
-    job.greedy = options.greedy;
-    job.write_picture = options.write_picture;
+    ApplySelectOptions(options, &job);
   }
   if (scale->count() > 0) job.mm_per_unit = mm_per_unit;
   if (ic->count() > 0) job.intercanthal_mm = intercanthal;

@@ -17,13 +17,17 @@ SelectJob SessionSelectJob(const std::string& session_folder, const SessionSelec
   job.cache = session_folder + "/reconstruct/sequence.pc2";
   job.landmarks = session_folder + "/landmarks/landmarks.json";
   job.out_dir = session_folder + "/select";
-  job.selection = o.selection;
-  job.analysis = o.analysis;
-  job.range_of_motion = o.range_of_motion;
-  job.range_of_motion_mode = o.range_of_motion_mode;
-  job.greedy = o.greedy;
-  job.write_picture = o.write_picture;
+  ApplySelectOptions(o, &job);
   return job;
+}
+
+void ApplySelectOptions(const SessionSelectOptions& o, SelectJob* job) {
+  job->selection = o.selection;
+  job->analysis = o.analysis;
+  job->range_of_motion = o.range_of_motion;
+  job->range_of_motion_mode = o.range_of_motion_mode;
+  job->greedy = o.greedy;
+  job->write_picture = o.write_picture;
 }
 
 SelectResult RunSelectJobStaged(SelectJob job) {

@@ -71,6 +71,9 @@ class StageFlags {
 // The select stage on a session folder: SESSION/reconstruct/sequence.ply + .pc2 with
 // SESSION/landmarks/landmarks.json into SESSION/select/, with `options`.
 SelectJob SessionSelectJob(const std::string& session_folder, const SessionSelectOptions& options);
+// The options' fields of a select job (selection, analysis, range of motion and its mode,
+// rom-greedy, picture), the inputs and output left as they are.
+void ApplySelectOptions(const SessionSelectOptions& options, SelectJob* job);
 // RunSelectJob with job.out_dir written as a whole (a temporary folder beside it, renamed over it
 // when complete: it is the complete new output or what it was before). Throws what RunSelectJob
 // throws.
