@@ -18,6 +18,7 @@
 #include "core/files.h"
 #include "core/log.h"
 #include "core/mesh_io.h"
+#include "core/output_folder.h"
 #include "core/sequence.h"
 
 namespace facecap {
@@ -210,6 +211,15 @@ AnimateResult RunAnimate(const AnimateJob& job) {
   r.session = session;
   r.options = job.options;
   r.out_dir = job.out_dir.empty() ? session + "/animate" : job.out_dir;
+  std::vector<std::string> inputs = {
+      session + "/reconstruct", session + "/select", session + "/landmarks",
+      job.trajectories,         job.sequence,        job.cache};
+  const OutputFolderOptions out_options{"animate", job.force, inputs, false,
+                                        job.out_dir.empty() ? "" : "--out"};
+  {
+    const fs::path parent = fs::absolute(r.out_dir).lexically_normal().parent_path();
+    if (fs::is_directory(parent)) CheckOutputFolder(r.out_dir, out_options);  // before the work
+  }
 
   LogInfo("animate: reading " + sequence_path + " + .pc2 and " + points_path);
   const MeshSequence tracked = LoadSequence(sequence_path, cache_path);
@@ -315,7 +325,7 @@ AnimateResult RunAnimate(const AnimateJob& job) {
   const fs::path parent = fs::absolute(r.out_dir).lexically_normal().parent_path();
   fs::create_directories(parent, ec);
   if (ec) throw IoError("cannot create " + parent.string() + ": " + ec.message());
-  StagingFolder staging(r.out_dir);
+  StagingFolder staging(r.out_dir, out_options);
   // Everything below uses the weights as stored (float32), read back.
   WriteInfluenceWeights(staging.File("weights.bin"), trained);
   const InfluenceWeights weights = ReadInfluenceWeights(staging.File("weights.bin"));

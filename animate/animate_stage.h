@@ -70,6 +70,7 @@ struct AnimateStageOptions : AnimateOptions {
 struct AnimateJob {
   std::string session;       // the session folder
   std::string out_dir;       // "" = SESSION/animate
+  bool force = false;        // write into an out_dir with other files, beside them
   std::string trajectories;  // a .c3d file, or "" (see the top of this file)
   std::string sequence;      // another capture of the same face (a mesh, folder or glob), or ""
   std::string cache;         // the PC2 of `sequence`, or ""

@@ -290,15 +290,11 @@ void WriteC3d(const std::string& path, const MarkerTrajectories& t) {
   }
   data.PadTo((data.size() + kBlock - 1) / kBlock * kBlock);
 
-  WriteAtomically(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out) throw IoError("cannot write " + path);
-    out.write(reinterpret_cast<const char*>(header.data().data()), std::streamsize(header.size()));
-    out.write(reinterpret_cast<const char*>(section.data()), std::streamsize(section.size()));
-    out.write(reinterpret_cast<const char*>(data.data().data()), std::streamsize(data.size()));
-    out.close();
-    if (!out) throw IoError("cannot write " + path);
-  });
+  AtomicFile out(path);
+  out.Write(header.data().data(), header.size());
+  out.Write(section.data(), section.size());
+  out.Write(data.data().data(), data.size());
+  out.Commit();
 }
 
 std::vector<std::string> C3dParameter::Strings() const {
@@ -405,6 +401,12 @@ C3dFile ReadC3d(const std::string& path) {
       param.type = static_cast<int8_t>(bytes[p]);
       const int dims = bytes[p + 1];
       p += 2;
+      if (dims > 7)
+        throw bad("parameter " + name + " has " + std::to_string(dims) + " dimensions (at most 7)");
+      if (param.type != -1 && param.type != 1 && param.type != 2 && param.type != 4) {
+        throw bad("parameter " + name + " has the type " + std::to_string(param.type) +
+                  " (-1, 1, 2 or 4)");
+      }
       need(size_t(dims));
       size_t count = 1;
       for (int d = 0; d < dims; ++d) {
@@ -423,7 +425,14 @@ C3dFile ReadC3d(const std::string& path) {
       pending.push_back({id, name, std::move(param)});
     }
     if (offset == 0) break;
-    at = offset_at + size_t(offset);
+    // The next parameter must lie after this one: an offset that points back (or at itself)
+    // would make the walk go round for ever.
+    const long next = static_cast<long>(offset_at) + offset;
+    if (next <= static_cast<long>(at)) {
+      throw bad("parameter " + name + " points back to offset " + std::to_string(next) +
+                " (parameters are chained forward)");
+    }
+    at = static_cast<size_t>(next);
   }
   for (auto& p : pending) {
     const auto g = groups.find(p.group);
@@ -433,19 +442,30 @@ C3dFile ReadC3d(const std::string& path) {
 
   // Points: the parameters where present, else the header.
   MarkerTrajectories& t = c.points;
+  // One whole number of a parameter (type 1 or 2, at least one value), as the reader needs it.
+  auto whole = [&](const std::string& key) {
+    const C3dParameter& param = c.Parameter(key);
+    const std::vector<int> values = param.Ints();
+    if (values.empty()) throw bad("parameter " + key + " has no value");
+    return param.type == 2 ? ReadU16(param.data.data()) : static_cast<int>(param.data[0]);
+  };
+  auto real = [&](const std::string& key, float fallback) {
+    const C3dParameter& param = c.Parameter(key);
+    if (param.type != 4) throw bad("parameter " + key + " is not a float");
+    const std::vector<float> values = param.Floats();
+    return values.empty() ? fallback : values[0];
+  };
   int n = c.num_points;
-  if (c.HasParameter("POINT:USED")) n = ReadU16(c.Parameter("POINT:USED").data.data());
+  if (c.HasParameter("POINT:USED")) n = whole("POINT:USED");
   float scale = c.scale;
-  if (c.HasParameter("POINT:SCALE") && !c.Parameter("POINT:SCALE").Floats().empty()) {
-    scale = c.Parameter("POINT:SCALE").Floats()[0];
-  }
+  if (c.HasParameter("POINT:SCALE")) scale = real("POINT:SCALE", scale);
+  if (!std::isfinite(scale)) throw bad("the point scale is not a finite number");
   int data_start = c.data_start;
-  if (c.HasParameter("POINT:DATA_START")) {
-    data_start = ReadU16(c.Parameter("POINT:DATA_START").data.data());
-  }
+  if (c.HasParameter("POINT:DATA_START")) data_start = whole("POINT:DATA_START");
   t.frame_rate = c.frame_rate;
-  if (c.HasParameter("POINT:RATE") && !c.Parameter("POINT:RATE").Floats().empty()) {
-    t.frame_rate = c.Parameter("POINT:RATE").Floats()[0];
+  if (c.HasParameter("POINT:RATE")) t.frame_rate = real("POINT:RATE", t.frame_rate);
+  if (!(t.frame_rate > 0) || !std::isfinite(t.frame_rate)) {
+    throw bad("the frame rate is " + FormatNumber(t.frame_rate) + " (a positive number is needed)");
   }
   if (c.HasParameter("POINT:UNITS")) t.units = c.Parameter("POINT:UNITS").String();
   for (int chunk = 0;; ++chunk) {

@@ -21,6 +21,7 @@
 #include "core/landmarks_file.h"
 #include "core/log.h"
 #include "core/mesh_io.h"
+#include "core/output_folder.h"
 #include "select/motion.h"
 #include "select/selection.h"
 
@@ -692,16 +693,26 @@ AnimateEvaluation EvaluateAnimate(const std::string& session_in,
 
 AnimateEvaluation RunAnimateEvaluation(const std::string& session,
                                        const AnimateEvaluationOptions& options,
-                                       const std::string& out_dir) {
-  AnimateEvaluation e = EvaluateAnimate(session, options);
-  const std::string out = out_dir.empty() ? e.session + "/evaluation/animate" : out_dir;
-  const std::filesystem::path parent = std::filesystem::path(out).parent_path();
-  if (!parent.empty()) {
+                                       const std::string& out_dir, bool force) {
+  const std::string session_abs = std::filesystem::absolute(session).lexically_normal().string();
+  const std::string out = out_dir.empty() ? session_abs + "/evaluation/animate" : out_dir;
+  const std::filesystem::path parent =
+      std::filesystem::absolute(out).lexically_normal().parent_path();
+  {
     std::error_code ec;
     std::filesystem::create_directories(parent, ec);
     if (ec) throw IoError("cannot create " + parent.string() + ": " + ec.message());
   }
-  StagingFolder staging(out);
+  const OutputFolderOptions out_options{
+      "evaluate-animate",
+      force,
+      {session_abs + "/reconstruct", session_abs + "/select", session_abs + "/landmarks",
+       session_abs + "/ground_truth", session_abs + "/session.yaml"},
+      false,
+      out_dir.empty() ? "" : "--out"};
+  CheckOutputFolder(out, out_options);  // before the work
+  AnimateEvaluation e = EvaluateAnimate(session, options);
+  StagingFolder staging(out, out_options);
   WriteTextAtomically(staging.File("evaluation.json"), EvaluationJson(e).dump(1) + "\n");
   WritePng(staging.File("error_vs_n.png"), Plot(e));
   staging.Commit();

@@ -136,9 +136,10 @@ struct AnimateEvaluation {
 // file) or InvalidInput (bad options, too few frames, missing landmarks).
 AnimateEvaluation EvaluateAnimate(const std::string& session,
                                   const AnimateEvaluationOptions& options);
-// Runs it and writes `out_dir` (default SESSION/evaluation/animate) as a whole.
+// Runs it and writes `out_dir` (default SESSION/evaluation/animate) as a whole
+// (core/output_folder.h; `force` writes beside files facecap did not write).
 AnimateEvaluation RunAnimateEvaluation(const std::string& session,
                                        const AnimateEvaluationOptions& options,
-                                       const std::string& out_dir = "");
+                                       const std::string& out_dir = "", bool force = false);
 
 }  // namespace facecap

@@ -14,6 +14,7 @@
 #include "core/files.h"
 #include "core/log.h"
 #include "core/mesh_io.h"
+#include "core/output_folder.h"
 #include "core/sequence.h"
 #include "core/yaml_config.h"
 
@@ -69,9 +70,7 @@ std::vector<std::string> ParseExportFormats(const std::string& text) {
 void ExportJob::Check() const {
   if (session.empty()) throw InvalidInput("no session folder");
   std::error_code ec;
-  if (!fs::is_directory(session, ec)) {
-    throw IoError("session folder " + session + " does not exist");
-  }
+  RequireFolder(session, "session folder");
   if (formats.empty()) throw InvalidInput("no export format: give --format c3d,pc2,glb[,obj]");
   for (const auto& f : formats) {
     if (!kFormats.count(f)) throw InvalidInput("unknown export format '" + f + "'");
@@ -140,6 +139,17 @@ ExportResult RunExport(const ExportJob& job) {
                   " does not exist (run facecap select, or give --feature-points)");
   }
 
+  const std::string out_dir = job.out_dir.empty() ? session + "/export" : job.out_dir;
+  const OutputFolderOptions out_options{"export",
+                                        job.force,
+                                        {sequence_path, cache_path, want_c3d ? points_path : ""},
+                                        false,
+                                        job.out_dir.empty() ? "" : "--out"};
+  {
+    const fs::path parent = fs::absolute(out_dir).lexically_normal().parent_path();
+    if (fs::is_directory(parent)) CheckOutputFolder(out_dir, out_options);  // before the work
+  }
+
   MeshSequence sequence = LoadSequence(sequence_path, cache_path);
   if (sequence.num_frames() < 1) throw InvalidInput(sequence_path + " has no frames");
   ExportResult result;
@@ -170,12 +180,11 @@ ExportResult RunExport(const ExportJob& job) {
     result.num_points = static_cast<int>(points.points.size());
   }
 
-  const std::string out_dir = job.out_dir.empty() ? session + "/export" : job.out_dir;
   std::error_code ec;
   const fs::path parent = fs::absolute(out_dir).lexically_normal().parent_path();
   fs::create_directories(parent, ec);
   if (ec) throw IoError("cannot create " + parent.string() + ": " + ec.message());
-  StagingFolder staging(out_dir);
+  StagingFolder staging(out_dir, out_options);
   result.out_dir = out_dir;
   auto record = [&](const std::string& name) {
     result.files.push_back({name, size_t(fs::file_size(staging.File(name)))});

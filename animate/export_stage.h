@@ -31,6 +31,7 @@ struct ExportJob {
   std::string session;               // the session folder
   std::vector<std::string> formats;  // see ParseExportFormats
   std::string out_dir;               // empty: SESSION/export
+  bool force = false;                // write into an out_dir with other files, beside them
   std::string sequence;              // empty: SESSION/reconstruct/sequence.ply
   std::string cache;                 // empty: SESSION/reconstruct/sequence.pc2 with the default
                                      // sequence, none with a given one

@@ -8,18 +8,12 @@
 #include <set>
 
 #include "core/error.h"
+#include "core/json_file.h"
 
 namespace facecap {
 
 FeaturePointsFile ReadFeaturePoints(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw IoError("cannot read feature points " + path);
-  nlohmann::json doc;
-  try {
-    in >> doc;
-  } catch (const nlohmann::json::exception& e) {
-    throw InvalidInput(path + " is not valid JSON: " + e.what());
-  }
+  const nlohmann::json doc = ReadJsonFile(path, "feature points");
   if (!doc.is_object() || !doc.contains("points") || !doc["points"].is_array()) {
     throw InvalidInput(path + " has no \"points\" list: not a feature_points.json");
   }
@@ -38,6 +32,7 @@ FeaturePointsFile ReadFeaturePoints(const std::string& path) {
   for (const auto& e : doc["points"]) {
     const std::string where = path + ", point " + std::to_string(index);
     if (!e.is_object() || !e.contains("vertex") || !e["vertex"].is_number_integer() ||
+        (e["vertex"].is_number_unsigned() && e["vertex"].get<uint64_t>() > 2147483647ULL) ||
         e["vertex"].get<long long>() < 0 || e["vertex"].get<long long>() > 2147483647LL) {
       throw InvalidInput(where + ": \"vertex\" must be an integer >= 0");
     }
@@ -45,7 +40,12 @@ FeaturePointsFile ReadFeaturePoints(const std::string& path) {
     p.vertex = e["vertex"].get<int>();
     if (e.contains("role") && e["role"].is_string()) p.role = e["role"].get<std::string>();
     if (e.contains("segment") && e["segment"].is_number_integer()) {
-      p.segment = e["segment"].get<int>();
+      const auto& seg = e["segment"];
+      if ((seg.is_number_unsigned() && seg.get<uint64_t>() > 2147483647ULL) ||
+          seg.get<long long>() < -1 || seg.get<long long>() > 2147483647LL) {
+        throw InvalidInput(where + ": \"segment\" must be a whole number from -1 to 2^31 - 1");
+      }
+      p.segment = seg.get<int>();
     }
     if (e.contains("name")) {
       if (!e["name"].is_string()) throw InvalidInput(where + ": \"name\" must be a string");

@@ -255,10 +255,10 @@ GlbStats WriteGlb(const std::string& path, const MeshSequence& sequence, double 
   }
   model.buffers[0].data.resize((model.buffers[0].data.size() + 3) / 4 * 4, 0);
 
-  WriteAtomically(path, [&](const std::string& tmp) {
+  WriteAtomically(path, [&](std::ostream& out) {
     tinygltf::TinyGLTF writer;
-    if (!writer.WriteGltfSceneToFile(&model, tmp, true, true, false, true)) {
-      throw IoError("cannot write " + path);
+    if (!writer.WriteGltfSceneToStream(&model, out, false, true)) {
+      throw IoError("cannot write " + path + ": tinygltf could not encode the scene");
     }
   });
   stats.num_vertices = num_vertices;

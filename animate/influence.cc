@@ -332,7 +332,7 @@ namespace {
 constexpr char kMagic[8] = {'F', 'C', 'A', 'P', 'W', 'T', 'S', '1'};
 
 template <typename T>
-void Put(std::ofstream& out, const T* data, size_t count) {
+void Put(std::ostream& out, const T* data, size_t count) {
   out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(count * sizeof(T)));
 }
 
@@ -345,9 +345,7 @@ void Get(std::ifstream& in, T* data, size_t count, const std::string& path) {
 }  // namespace
 
 void WriteInfluenceWeights(const std::string& path, const InfluenceWeights& w) {
-  WriteAtomically(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out) throw IoError("cannot write " + path);
+  WriteAtomically(path, [&](std::ostream& out) {
     const int32_t header[3] = {w.num_vertices, w.k, w.num_points()};
     Put(out, kMagic, 8);
     Put(out, header, 3);
@@ -361,8 +359,6 @@ void WriteInfluenceWeights(const std::string& path, const InfluenceWeights& w) {
     Put(out, w.neighbours.data(), w.neighbours.size());
     const std::vector<float> maps(w.maps.begin(), w.maps.end());
     Put(out, maps.data(), maps.size());
-    out.close();
-    if (!out) throw IoError("cannot write " + path);
   });
 }
 

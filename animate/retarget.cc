@@ -19,6 +19,7 @@
 #include "core/geometry.h"
 #include "core/log.h"
 #include "core/mesh_io.h"
+#include "core/output_folder.h"
 #include "core/rigid.h"
 #include "landmarks/mesh_landmarks.h"
 #include "reconstruct/register.h"
@@ -731,6 +732,13 @@ RetargetResult RunRetarget(const RetargetJob& job) {
   need(landmarks_path, "landmarks", "run facecap landmarks, or give --source-landmarks");
   need(points_path, "feature points", "run facecap select, or give --feature-points");
   need(job.target, "target mesh", "check --target");
+  const OutputFolderOptions out_options{
+      "retarget",
+      job.force,
+      {sequence_path, cache_path, landmarks_path, points_path, job.target, job.target_landmarks},
+      false,
+      job.out_flag};
+  CheckOutputFolder(job.out_dir, out_options);
 
   LogInfo("retarget: reading the source " + sequence_path);
   RetargetSource source;
@@ -783,7 +791,7 @@ RetargetResult RunRetarget(const RetargetJob& job) {
   const double fps = job.frames_per_second > 0 ? job.frames_per_second
                                                : static_cast<double>(source.sequence.sample_rate());
 
-  StagingFolder out(job.out_dir);
+  StagingFolder out(job.out_dir, out_options);
   WriteMesh(out.File("target.ply"), result.sequence.FrameMesh(0));
   WriteSequencePc2(out.File("target.pc2"), result.sequence);
   const GlbStats glb = WriteGlb(out.File("target.glb"), result.sequence, mm_per_unit, fps, job.glb);

@@ -212,6 +212,9 @@ struct RetargetJob {
   // intercanthal width, as `facecap landmarks --mesh`).
   std::optional<double> target_mm_per_unit;
   std::string out_dir;
+  // Write into an existing out_dir that holds other files, beside them (core/output_folder.h).
+  bool force = false;
+  std::string out_flag = "--out";  // the flag that named out_dir, for messages
   double frames_per_second = 0;  // 0: the source sequence's rate
   RetargetOptions options;
   GlbOptions glb;

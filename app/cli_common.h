@@ -2,8 +2,11 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <filesystem>
+#include <string>
 
 #include "core/log.h"
+#include "core/session_lock.h"
 
 namespace facecap {
 
@@ -30,6 +33,23 @@ inline int ParseCommand(CLI::App& app, int argc, char** argv) {
     return 2;
   }
   return -1;
+}
+
+// The session folder a SESSION argument names (the folder, or its session.yaml).
+inline std::string SessionFolderArg(const std::string& session_or_yaml) {
+  std::error_code ec;
+  if (std::filesystem::is_regular_file(session_or_yaml, ec)) {
+    const std::filesystem::path parent = std::filesystem::path(session_or_yaml).parent_path();
+    return parent.empty() ? "." : parent.string();
+  }
+  return session_or_yaml;
+}
+
+// Adds --force (write into an --out folder that holds other files, beside them).
+inline void AddForceFlag(CLI::App& app, bool* force) {
+  app.add_flag("--force", *force,
+               "Write into an existing --out folder that holds files facecap did not write, "
+               "beside them (facecap never deletes or replaces a file it did not write)");
 }
 
 }  // namespace facecap

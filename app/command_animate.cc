@@ -45,9 +45,13 @@ int RunAnimateCommand(int argc, char** argv) {
   flags.Add(app, "--max-point-offset-mm", [](O& o) -> auto& { return o.max_point_offset_mm; },
             "Largest distance of a feature point's recorded position from its vertex");
   app.add_option("--out", job.out_dir, "Output folder (default SESSION/animate)");
+  AddForceFlag(app, &job.force);
   AddLogFlags(app, &quiet, &verbose);
   if (const int code = ParseCommand(app, argc, argv); code >= 0) return code;
   ApplyLogFlags(quiet, verbose);
+  // Writing SESSION/animate is a write to the session; --out elsewhere only reads it.
+  const SessionLock lock(
+      job.session, job.out_dir.empty() ? SessionAccess::kWrite : SessionAccess::kRead, "animate");
   // session.yaml's animate: section when the session has a config (its stage sections checked
   // as facecap run checks them; animate needs none of the capture blocks), then the flags.
   if (std::filesystem::is_regular_file(job.session + "/session.yaml")) {

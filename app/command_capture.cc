@@ -31,6 +31,7 @@ int RunCaptureCommand(int argc, char** argv) {
             "Views of the board every camera needs");
   AddLogFlags(app, &quiet, &verbose);
   if (const int code = ParseCommand(app, argc, argv); code >= 0) return code;
+  const SessionLock lock(SessionFolderArg(session), SessionAccess::kWrite, "capture");
   ApplyLogFlags(quiet, verbose);
   // session.yaml's capture: section (checked as facecap run checks it), then the flags.
   CaptureOptions options = OpenRunSession(session).config.capture;

@@ -37,6 +37,8 @@ int RunEvaluateCommand(int argc, char** argv) {
   reconstruct->add_option("SESSION", session, "Session folder (with ground_truth/)")->required();
   reconstruct->add_option("--out", out_dir,
                           "Output folder (default SESSION/evaluation/reconstruct)");
+  bool force = false, animate_force = false;
+  AddForceFlag(*reconstruct, &force);
   flags.Add(*reconstruct, "--coverage-mm", [](O& o) -> auto& { return o.coverage_distance_mm; },
             "A seen true point is covered within this distance of the reference mesh");
   flags.Add(*reconstruct, "--colour-limit-mm", [](O& o) -> auto& { return o.colour_limit_mm; },
@@ -53,6 +55,7 @@ int RunEvaluateCommand(int argc, char** argv) {
   animate->add_option("SESSION", animate_session, "Session folder (with ground_truth/heldout/)")
       ->required();
   animate->add_option("--out", animate_out, "Output folder (default SESSION/evaluation/animate)");
+  AddForceFlag(*animate, &animate_force);
   animate->add_option("--percents", animate_options.percents, "N as % of the vertices")
       ->capture_default_str();
   animate->add_option("--strategies", animate_options.strategies,
@@ -109,9 +112,12 @@ int RunEvaluateCommand(int argc, char** argv) {
   ApplyLogFlags(quiet, verbose);
   if (reconstruct->parsed()) {
     // session.yaml's evaluate: section (checked as facecap run checks it), then the flags.
+    const SessionLock lock(SessionFolderArg(session),
+                           out_dir.empty() ? SessionAccess::kWrite : SessionAccess::kRead,
+                           "evaluate");
     O options = OpenRunSession(session).config.evaluate;
     flags.Apply(&options);
-    const ReconstructEvaluation result = RunReconstructEvaluation(session, options, out_dir);
+    const ReconstructEvaluation result = RunReconstructEvaluation(session, options, out_dir, force);
     std::printf("%s", result.ToText().c_str());
     std::string written = out_dir.empty() ? result.session + "/evaluation/reconstruct" : out_dir;
     while (written.size() > 1 && written.back() == '/') written.pop_back();
@@ -122,8 +128,11 @@ int RunEvaluateCommand(int argc, char** argv) {
     animate_options.noisy_selection = !clean_selection;
     animate_options.rbf.kernel = ParseRbfKernel(rbf_kernel);
     if (cut) animate_options.cut.mouth = animate_options.cut.eyes = true;
+    const SessionLock lock(animate_session,
+                           animate_out.empty() ? SessionAccess::kWrite : SessionAccess::kRead,
+                           "evaluate");
     const AnimateEvaluation result =
-        RunAnimateEvaluation(animate_session, animate_options, animate_out);
+        RunAnimateEvaluation(animate_session, animate_options, animate_out, animate_force);
     std::printf("%s", result.ToText().c_str());
     std::printf("wrote %s/ (evaluation.json, error_vs_n.png)\n",
                 animate_out.empty() ? (result.session + "/evaluation/animate").c_str()

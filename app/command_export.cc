@@ -46,9 +46,13 @@ int RunExportCommand(int argc, char** argv) {
   app.add_option("--max-point-offset-mm", job.max_point_offset_mm,
                  "Largest distance of a feature point's recorded position from its vertex")
       ->capture_default_str();
+  AddForceFlag(app, &job.force);
   AddLogFlags(app, &quiet, &verbose);
   if (const int code = ParseCommand(app, argc, argv); code >= 0) return code;
   ApplyLogFlags(quiet, verbose);
+  // Writing SESSION/export is a write to the session; --out elsewhere only reads it.
+  const SessionLock lock(
+      job.session, job.out_dir.empty() ? SessionAccess::kWrite : SessionAccess::kRead, "export");
 
   job.formats = ParseExportFormats(formats);
   if (fps_option->count() > 0) job.frames_per_second = fps;

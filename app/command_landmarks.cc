@@ -101,6 +101,7 @@ int RunLandmarksCommand(int argc, char** argv) {
                  "--mesh (a session writes SESSION/landmarks/, in the rig's mm)\n");
     return 2;
   }
+  const SessionLock lock(SessionFolderArg(session), SessionAccess::kWrite, "landmarks");
   // session.yaml's landmarks: section (checked as facecap run checks it), then the flags.
   O options = OpenRunSession(session).config.landmarks;
   flags.Apply(&options);

@@ -53,6 +53,7 @@ int RunReconstructCommand(int argc, char** argv) {
             "The COLMAP program");
   AddLogFlags(app, &quiet, &verbose);
   if (const int code = ParseCommand(app, argc, argv); code >= 0) return code;
+  const SessionLock lock(SessionFolderArg(session), SessionAccess::kWrite, "reconstruct");
   ApplyLogFlags(quiet, verbose);
   // session.yaml's reconstruct: section (checked as facecap run checks it), then the flags.
   ReconstructOptions options = OpenRunSession(session).config.reconstruct;

@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "core/mesh_io.h"
+#include "core/output_folder.h"
 #include "core/sequence.h"
 #include "reconstruct/register.h"
 
@@ -69,7 +70,8 @@ std::string ReportJson(const SequenceRegistration& r, const SequenceRegistration
                       {"seconds", f.seconds}});
   }
   const NonrigidIcpOptions& o = options.icp;
-  nlohmann::json report = {{"vertices", r.sequence.num_vertices()},
+  nlohmann::json report = {{"written_by", "facecap register"},
+                           {"vertices", r.sequence.num_vertices()},
                            {"frames", frames},
                            {"options",
                             {{"stiffness", o.stiffness},
@@ -150,6 +152,14 @@ int RunRegisterCommand(int argc, char** argv) {
   const std::vector<std::string> files = ExpandMeshFiles(meshes);
   std::vector<std::string> landmark_files;
   if (!landmarks.empty()) landmark_files = ExpandLandmarkFiles(landmarks);
+  {
+    // Outputs replace only files facecap wrote, never an input (core/output_folder.h).
+    std::vector<std::string> inputs = files;
+    inputs.insert(inputs.end(), landmark_files.begin(), landmark_files.end());
+    CheckOutputFile(out, "register", inputs);
+    CheckOutputFile(cache, "register", inputs);
+    if (!report.empty()) CheckOutputFile(report, "register", inputs);
+  }
 
   const SequenceRegistration result = RegisterMeshFiles(files, options, landmark_files);
 
@@ -164,12 +174,7 @@ int RunRegisterCommand(int argc, char** argv) {
   };
   try {
     WriteSequencePc2(tmp_cache, result.sequence);
-    if (!report.empty()) {
-      std::ofstream file(tmp_report);
-      file << ReportJson(result, options);
-      file.close();
-      if (!file) throw IoError("cannot write " + report + " (disk full?)");
-    }
+    if (!report.empty()) WriteTextAtomically(tmp_report, ReportJson(result, options));
     WriteMesh(out, result.sequence.topology());
   } catch (...) {
     remove_temporaries();

@@ -48,9 +48,11 @@ int RunRetargetCommand(int argc, char** argv) {
   app.add_option("--glb-frame-stride", job.glb.frame_stride,
                  "Every k-th frame (and the last) becomes a glTF morph target")
       ->capture_default_str();
+  AddForceFlag(app, &job.force);
   AddLogFlags(app, &quiet, &verbose);
   if (const int code = ParseCommand(app, argc, argv); code >= 0) return code;
   ApplyLogFlags(quiet, verbose);
+  const SessionLock lock(job.source, SessionAccess::kRead, "retarget");
 
   if (no_icp) job.options.nonrigid_icp = false;
   if (no_cut) job.options.cut = false;

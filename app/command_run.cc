@@ -40,6 +40,8 @@ int RunRunCommand(int argc, char** argv) {
     throw InvalidInput(run.config_path + ": facecap run works on a session folder, whose config "
                        "is its session.yaml: copy this file to " + run.folder + "/session.yaml");
   }
+  // The lock first: run.log and the resolved session.yaml are writes into the session too.
+  const SessionLock lock(run.folder, SessionAccess::kWrite, "run");
   const std::vector<PipelineStage> stages = FacecapStages();
   SetLogFile(run.folder + "/run.log");
   std::string command = "facecap run";

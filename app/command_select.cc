@@ -3,6 +3,7 @@
 // already has) (select/select_stage.h, app/stage_options.h).
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 
 #include "app/cli_common.h"
 #include "app/commands.h"
@@ -47,6 +48,8 @@ int RunSelectCommand(int argc, char** argv) {
   auto* points = flags.Add(app, "--points", [](O& o) -> auto& { return o.selection.num_points; },
                            "N, including the characteristic points (SESSION: default 500)");
   auto* out = app.add_option("--out", job.out_dir, "Output folder");
+  bool force = false;
+  AddForceFlag(app, &force);
   flags.OnGiven(app.add_option("--strategy", strategy,
                                "paper, fps (farthest-point), random or rom-greedy (the layout for "
                                "the training-free interpolant; needs the range of motion)")
@@ -92,7 +95,9 @@ int RunSelectCommand(int argc, char** argv) {
   ApplyLogFlags(quiet, verbose);
 
   O options;
+  std::optional<SessionLock> lock;
   if (!session.empty()) {
+    lock.emplace(SessionFolderArg(session), SessionAccess::kWrite, "select");
     for (CLI::Option* given : {sequence, cache, landmarks, out}) {
       if (given->count() > 0) {
         std::fprintf(stderr,
@@ -134,7 +139,8 @@ int RunSelectCommand(int argc, char** argv) {
   if (scale->count() > 0) job.mm_per_unit = mm_per_unit;
   if (ic->count() > 0) job.intercanthal_mm = intercanthal;
   if (!frames.empty()) job.frames = FrameRange::Parse(frames);
-  const SelectResult result = session.empty() ? RunSelectJob(job) : RunSelectJobStaged(job);
+  job.force = force;
+  const SelectResult result = RunSelectJob(job);
   if (!quiet) std::printf("%s", result.ToText().c_str());
   std::printf("wrote %s/{feature_points.json,segments.ply,curvature.ply,report.json%s}\n",
               job.out_dir.c_str(), job.write_picture ? ",selection.png" : "");

@@ -20,6 +20,8 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "core/log.h"
+#include "core/output_folder.h"
+#include "core/session_lock.h"
 
 namespace facecap {
 
@@ -120,44 +122,6 @@ std::string DescribeChange(const Stored& stored, const std::string& listing,
   return text;
 }
 
-bool PidRunning(long pid) {
-  if (pid <= 0) return false;
-  return kill(static_cast<pid_t>(pid), 0) == 0 || errno == EPERM;
-}
-
-// The PID in a ".NAME.facecap-tmp-PID[.ext]" / ".NAME.facecap-old-PID" name, or -1.
-long LeftoverPid(const std::string& name) {
-  for (const char* tag : {".facecap-tmp-", ".facecap-old-"}) {
-    const size_t at = name.find(tag);
-    if (name.empty() || name[0] != '.' || at == std::string::npos) continue;
-    const size_t start = at + std::string(tag).size();
-    size_t end = start;
-    while (end < name.size() && std::isdigit(static_cast<unsigned char>(name[end]))) ++end;
-    if (end > start) return std::stol(name.substr(start, end - start));
-  }
-  return -1;
-}
-
-class SessionLock {
- public:
-  explicit SessionLock(const std::string& session) {
-    const std::string path = session + "/.facecap-run.lock";
-    fd_ = open(path.c_str(), O_RDWR | O_CREAT, 0644);
-    if (fd_ < 0) throw IoError("cannot create " + path);
-    if (flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-      close(fd_);
-      throw InvalidInput("another facecap run is working on " + session +
-                         " (it holds .facecap-run.lock); wait for it or stop it");
-    }
-  }
-  ~SessionLock() { close(fd_); }  // releases the lock
-  SessionLock(const SessionLock&) = delete;
-  SessionLock& operator=(const SessionLock&) = delete;
-
- private:
-  int fd_ = -1;
-};
-
 const char* StatusWord(StageOutcome::Status s) {
   switch (s) {
     case StageOutcome::Status::kRan:
@@ -215,24 +179,7 @@ std::string ComputeFingerprint(const std::string& session, const std::vector<std
 }
 
 std::vector<std::string> RemoveInterruptedLeftovers(const std::string& session) {
-  std::vector<std::string> removed;
-  std::vector<fs::path> folders = {session};
-  std::error_code ec;
-  for (const auto& e : fs::directory_iterator(session, ec)) {
-    if (e.is_directory(ec) && e.path().filename().string()[0] != '.') folders.push_back(e.path());
-  }
-  for (const fs::path& folder : folders) {
-    std::vector<fs::path> doomed;
-    for (const auto& e : fs::directory_iterator(folder, ec)) {
-      const long pid = LeftoverPid(e.path().filename().string());
-      if (pid > 0 && !PidRunning(pid)) doomed.push_back(e.path());
-    }
-    for (const fs::path& p : doomed) {
-      fs::remove_all(p, ec);
-      removed.push_back(Relative(session, p));
-    }
-  }
-  return removed;
+  return RemoveLeftovers(session);
 }
 
 PipelineReport RunPipeline(const std::vector<PipelineStage>& stages,
@@ -252,7 +199,7 @@ PipelineReport RunPipeline(const std::vector<PipelineStage>& stages,
   const int from = options.from.empty() ? -1 : index_of(options.from, "--from");
   const int only = options.only.empty() ? -1 : index_of(options.only, "--only");
 
-  const SessionLock lock(context.session);
+  const SessionLock lock(context.session, SessionAccess::kWrite, "run");
   for (const std::string& name : RemoveInterruptedLeftovers(context.session)) {
     LogInfo("removed " + name + ", left by an interrupted run");
   }

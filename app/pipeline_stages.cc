@@ -124,8 +124,7 @@ std::vector<PipelineStage> FacecapStages() {
        [](const PipelineContext& c) { return Options(c, "select"); },
        [](const PipelineContext& c) {
          // As `facecap select SESSION` (app/stage_options.h): select/ is whole or absent.
-         return RunSelectJobStaged(SessionSelectJob(c.session, Session(c).config.select))
-             .ToText();
+         return RunSelectJob(SessionSelectJob(c.session, Session(c).config.select)).ToText();
        }});
 
   // Onto another face, when the session has one (app/retarget_stage.h); it needs only

@@ -1,6 +1,4 @@
 #include "app/report.h"
-#include "app/report_renders.h"
-#include "app/retarget_report.h"
 
 #include <algorithm>
 #include <cmath>
@@ -14,6 +12,8 @@
 #include <optional>
 #include <sstream>
 
+#include "app/report_renders.h"
+#include "app/retarget_report.h"
 #include "capture/camera_rig.h"
 #include "capture/session.h"
 #include "capture/video.h"
@@ -21,6 +21,7 @@
 #include "core/files.h"
 #include "core/image.h"
 #include "core/log.h"
+#include "core/output_folder.h"
 
 namespace facecap {
 
@@ -393,9 +394,11 @@ bool CopyPicture(const std::string& session, const std::string& from, const Stag
                  const std::string& name) {
   const std::string src = session + "/" + from;
   if (!Exists(src)) return false;
-  std::error_code ec;
-  fs::copy_file(src, out.File(name), fs::copy_options::overwrite_existing, ec);
-  if (ec) throw IoError("cannot copy " + src + " into the report: " + ec.message());
+  std::ifstream in(src, std::ios::binary);
+  if (!in) throw IoError("cannot copy " + src + " into the report: cannot read it");
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  WriteTextAtomically(out.File(name), bytes.str());
   return true;
 }
 
@@ -449,8 +452,8 @@ std::vector<std::string> ReportInputs(const std::string& session_folder) {
 
 ReportSummary WriteSessionReport(const std::string& session_folder) {
   const std::string session = fs::absolute(session_folder).lexically_normal().string();
-  if (!fs::is_directory(session)) throw IoError("session folder " + session + " does not exist");
-  StagingFolder out(session + "/report");
+  RequireFolder(session, "session folder");
+  StagingFolder out(session + "/report", OutputFolderOptions{"report", false, {}, false, ""});
   Page page;
   const std::string name = fs::path(session).filename().string();
 
@@ -977,11 +980,7 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
 
   const std::string html = page.Html("facecap session " + name,
                                      "generated " + UtcNow() + " from " + session);
-  {
-    std::ofstream f(out.File("index.html"));
-    f << html;
-    if (!f) throw IoError("cannot write " + out.File("index.html"));
-  }
+  WriteTextAtomically(out.File("index.html"), html);
   out.Commit();
   ReportSummary s;
   s.index_html = session + "/report/index.html";

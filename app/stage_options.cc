@@ -17,6 +17,7 @@ SelectJob SessionSelectJob(const std::string& session_folder, const SessionSelec
   job.cache = session_folder + "/reconstruct/sequence.pc2";
   job.landmarks = session_folder + "/landmarks/landmarks.json";
   job.out_dir = session_folder + "/select";
+  job.out_flag = "";
   ApplySelectOptions(o, &job);
   return job;
 }
@@ -28,15 +29,6 @@ void ApplySelectOptions(const SessionSelectOptions& o, SelectJob* job) {
   job->range_of_motion_mode = o.range_of_motion_mode;
   job->greedy = o.greedy;
   job->write_picture = o.write_picture;
-}
-
-SelectResult RunSelectJobStaged(SelectJob job) {
-  // RunSelectJob writes file by file: stage them so that the folder is whole or as it was.
-  StagingFolder out(job.out_dir);
-  job.out_dir = out.dir();
-  SelectResult result = RunSelectJob(job);
-  out.Commit();
-  return result;
 }
 
 }  // namespace facecap

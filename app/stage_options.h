@@ -74,9 +74,5 @@ SelectJob SessionSelectJob(const std::string& session_folder, const SessionSelec
 // The options' fields of a select job (selection, analysis, range of motion and its mode,
 // rom-greedy, picture), the inputs and output left as they are.
 void ApplySelectOptions(const SessionSelectOptions& options, SelectJob* job);
-// RunSelectJob with job.out_dir written as a whole (a temporary folder beside it, renamed over it
-// when complete: it is the complete new output or what it was before). Throws what RunSelectJob
-// throws.
-SelectResult RunSelectJobStaged(SelectJob job);
 
 }  // namespace facecap

@@ -13,6 +13,7 @@
 #include "capture/seeded_random.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "core/yaml_config.h"
 
 namespace facecap {
 namespace {
@@ -219,13 +220,21 @@ void WriteRigYaml(const std::string& path, const CameraRig& rig) {
 }
 
 CameraRig ReadRigYaml(const std::string& path) {
+  RequireRegularFile(path, "rig file");
+  std::string text;
   {
-    std::ifstream probe(path);
-    if (!probe) throw IoError("cannot open rig file " + path);
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw IoError("cannot open rig file " + path);
+    std::ostringstream content;
+    content << in.rdbuf();
+    text = content.str();
   }
+  // OpenCV's YAML parser recurses once per level and crashes on deep input: refused first.
+  CheckYamlNesting(text, path);
   cv::FileStorage fs;
   try {
-    if (!fs.open(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_YAML)) {
+    if (!fs.open(text,
+                 cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML)) {
       throw IoError("cannot open rig file " + path);
     }
   } catch (const cv::Exception& e) {

@@ -14,6 +14,7 @@
 #include "core/files.h"
 #include "core/image.h"
 #include "core/log.h"
+#include "core/output_folder.h"
 
 namespace facecap {
 
@@ -185,6 +186,9 @@ CaptureResult RunCaptureStage(const std::string& session_or_yaml, const CaptureO
   options.Check();
   CaptureResult r;
   r.session = LoadSessionConfig(session_or_yaml);
+  const std::string out_folder = (fs::path(r.session.folder) / "capture").string();
+  const OutputFolderOptions out_options{"capture", false, {}, false, ""};
+  CheckOutputFolder(out_folder, out_options);
   r.videos = ValidateSessionVideos(r.session);
   LogInfo("capture: " + std::to_string(r.session.camera_count()) + " cameras, " +
           std::to_string(r.videos.width) + "x" + std::to_string(r.videos.height) + ", " +
@@ -239,7 +243,7 @@ CaptureResult RunCaptureStage(const std::string& session_or_yaml, const CaptureO
   }
 
   // Publish: everything into a temporary folder, renamed over SESSION/capture when complete.
-  StagingFolder out((fs::path(r.session.folder) / "capture").string());
+  StagingFolder out(out_folder, out_options);
   WriteRigYaml(out.File("rig.yaml"), r.rig);
   WriteSyncJson(out.File("sync.json"), r.sync);
   if (calibration) {

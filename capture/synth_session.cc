@@ -1,5 +1,6 @@
 #include "capture/synth_session.h"
 
+#include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -10,11 +11,11 @@
 #include <future>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <random>
 #include <set>
 #include <sstream>
 #include <system_error>
-#include <unistd.h>
 
 #include "capture/appearance.h"
 #include "capture/canonical_face.h"
@@ -27,7 +28,9 @@
 #include "core/landmarks_file.h"
 #include "core/log.h"
 #include "core/mesh_io.h"
+#include "core/output_folder.h"
 #include "core/sequence.h"
+#include "core/session_lock.h"
 #include "core/yaml_config.h"
 
 namespace facecap {
@@ -399,22 +402,6 @@ void WriteSessionYaml(const std::string& path, const SynthOptions& o, const Came
   WriteTextAtomically(path, std::string(e.c_str()) + "\n");
 }
 
-// Removes a folder on destruction unless released.
-class FolderGuard {
- public:
-  explicit FolderGuard(fs::path path) : path_(std::move(path)) {}
-  ~FolderGuard() {
-    if (!path_.empty()) {
-      std::error_code ec;
-      fs::remove_all(path_, ec);
-    }
-  }
-  void Release() { path_.clear(); }
-
- private:
-  fs::path path_;
-};
-
 // Renders one take: `video_frames` frames per camera, camera c starting at global frame
 // offsets[c]; pose(g) prepares the scene of global frame g (returning an id: equal ids mean an
 // identical scene, rendered once per camera and reused with fresh noise); `keep(c, g, image)`
@@ -485,7 +472,7 @@ SynthSummary RunSynthSession(const SynthOptions& options, const std::string& out
   if (out_dir.empty()) throw InvalidInput("synth: the output folder is empty");
   const fs::path out = fs::absolute(fs::path(out_dir)).lexically_normal();
   std::error_code ec;
-  if (fs::exists(out, ec) && !overwrite) {
+  if (fs::exists(fs::symlink_status(out, ec)) && !overwrite) {
     throw InvalidInput("synth: " + out_dir + " already exists (remove it or pass --overwrite)");
   }
   const fs::path parent = out.parent_path();
@@ -493,13 +480,20 @@ SynthSummary RunSynthSession(const SynthOptions& options, const std::string& out
     throw IoError("synth: cannot write " + out_dir + ": folder " + parent.string() +
                   " does not exist");
   }
+  // --overwrite replaces only a session that synth made, holding nothing but facecap's files
+  // (core/output_folder.h); anything else is refused here, before the rendering.
+  const OutputFolderOptions out_options{"synth", false, {}, true, "--out"};
+  CheckOutputFolder(out.string(), out_options);
+  std::optional<SessionLock> lock;  // no facecap command may work on the session it replaces
+  if (fs::is_directory(fs::symlink_status(out, ec))) {
+    lock.emplace(out.string(), SessionAccess::kWrite, "synth");
+  }
+  StagingFolder staging(out.string(), out_options);
+  const fs::path tmp = staging.dir();
   const std::string name = out.filename().string();
-  const fs::path tmp = parent / ("." + name + ".facecap-tmp-" + std::to_string(::getpid()));
-  fs::remove_all(tmp, ec);
   fs::create_directories(tmp / "videos" / "calibration");
   fs::create_directories(tmp / "ground_truth");
   if (options.heldout_frames > 0) fs::create_directories(tmp / "ground_truth" / "heldout");
-  FolderGuard guard(tmp);
 
   SynthSummary summary;
   summary.out_dir = out_dir;
@@ -717,22 +711,7 @@ SynthSummary RunSynthSession(const SynthOptions& options, const std::string& out
   }
 
   // Publish: the new session replaces an old one only now that it is complete.
-  if (fs::exists(out, ec)) {
-    const fs::path old = parent / ("." + name + ".facecap-old-" + std::to_string(::getpid()));
-    fs::rename(out, old, ec);
-    if (ec) throw IoError("synth: cannot replace " + out_dir + ": " + ec.message());
-    fs::rename(tmp, out, ec);
-    if (ec) {
-      fs::rename(old, out, ec);
-      throw IoError("synth: cannot rename the finished session to " + out_dir);
-    }
-    fs::remove_all(old, ec);
-  } else {
-    fs::rename(tmp, out, ec);
-    if (ec) throw IoError("synth: cannot rename the finished session to " + out_dir + ": " +
-                          ec.message());
-  }
-  guard.Release();
+  staging.Commit();
   return summary;
 }
 

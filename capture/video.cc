@@ -38,10 +38,7 @@ std::string FourccToString(double value) {
 
 // Opens a capture with the FFmpeg backend and reads its header.
 VideoInfo OpenCapture(const std::string& path, cv::VideoCapture* capture) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) {
-    throw IoError("video " + path + " does not exist");
-  }
+  RequireRegularFile(path, "video");
   if (!capture->open(path, cv::CAP_FFMPEG) || !capture->isOpened()) {
     throw IoError("video " + path +
                   " cannot be opened: not a video, or a codec OpenCV's FFmpeg cannot decode");
@@ -136,11 +133,27 @@ void VideoWriter::Close() {
   if (impl_->closed) return;
   if (impl_->frames == 0) throw IoError("video " + impl_->path + ": no frame was written");
   impl_->writer.release();
-  std::error_code ec;
-  std::filesystem::rename(impl_->tmp_path, impl_->path, ec);
-  if (ec) {
-    std::filesystem::remove(impl_->tmp_path, ec);
-    throw IoError("cannot rename the finished video to " + impl_->path + ": " + ec.message());
+  // OpenCV's FFmpeg writer does not report failed writes (a full disk gives a truncated file and
+  // no error): the file is read back, its frame count checked, before it takes its name.
+  try {
+    WriteAtomicallyViaPath(impl_->path, [&](const std::string& tmp) {
+      std::error_code ec;
+      std::filesystem::rename(impl_->tmp_path, tmp, ec);
+      if (ec) throw IoError("cannot write video " + impl_->path + ": " + ec.message());
+      cv::VideoCapture check;
+      const bool opened = check.open(tmp, cv::CAP_FFMPEG) && check.isOpened();
+      const int frames = opened ? static_cast<int>(check.get(cv::CAP_PROP_FRAME_COUNT)) : 0;
+      if (frames != impl_->frames) {
+        throw IoError("cannot write video " + impl_->path + ": " + std::to_string(impl_->frames) +
+                      " frames were written, the file holds " + std::to_string(frames) +
+                      " (is the disk full?)");
+      }
+    });
+  } catch (...) {
+    std::error_code ignored;
+    std::filesystem::remove(impl_->tmp_path, ignored);
+    impl_->closed = true;
+    throw;
   }
   impl_->closed = true;
 }

@@ -6,14 +6,19 @@ add_library(facecap_core
   files.cc
   geometry.cc
   image.cc
+  json_file.cc
   landmarks_file.cc
   log.cc
   mesh.cc
   mesh_check.cc
   mesh_io.cc
+  output_folder.cc
+  ply.cc
+  process.cc
   render.cc
   rigid.cc
   sequence.cc
+  session_lock.cc
   synthetic_surfaces.cc
   yaml_config.cc
 )

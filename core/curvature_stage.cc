@@ -9,6 +9,7 @@
 #include "core/landmarks_file.h"
 #include "core/log.h"
 #include "core/mesh_io.h"
+#include "core/output_folder.h"
 
 namespace facecap {
 
@@ -73,6 +74,7 @@ double Median(std::vector<float> values) {
 
 CurvatureSummary RunCurvatureJob(const CurvatureJob& job) {
   job.Check();
+  CheckOutputFile(job.out_path, "curvature", {job.mesh_path, job.landmarks_path});
   CurvatureSummary summary;
   Stopwatch watch;
   MeshReadReport report;

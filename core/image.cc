@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <vector>
 
 #include "core/error.h"
 #include "core/files.h"
@@ -173,18 +174,25 @@ void WritePng(const std::string& path, const Image& image) {
                        " x " + std::to_string(image.height) + " RGB needs " +
                        std::to_string(static_cast<size_t>(image.width) * image.height * 3));
   }
-  WriteAtomically(path, [&image, &path](const std::string& tmp) {
-    png_image png;
-    std::memset(&png, 0, sizeof(png));
-    png.version = PNG_IMAGE_VERSION;
-    png.width = static_cast<png_uint_32>(image.width);
-    png.height = static_cast<png_uint_32>(image.height);
-    png.format = PNG_FORMAT_RGB;
-    const int ok = png_image_write_to_file(&png, tmp.c_str(), 0, image.rgb.data(), 0, nullptr);
-    const std::string message = png.message;
-    png_image_free(&png);
-    if (!ok) throw IoError("cannot write " + path + ": " + message);
-  });
+  // Encoded in memory, then written through a checked atomic file (libpng's own file writer
+  // does not report a full disk reliably).
+  png_image png;
+  std::memset(&png, 0, sizeof(png));
+  png.version = PNG_IMAGE_VERSION;
+  png.width = static_cast<png_uint_32>(image.width);
+  png.height = static_cast<png_uint_32>(image.height);
+  png.format = PNG_FORMAT_RGB;
+  png_alloc_size_t bytes = 0;
+  int ok = png_image_write_to_memory(&png, nullptr, &bytes, 0, image.rgb.data(), 0, nullptr);
+  std::vector<uint8_t> encoded(ok ? bytes : 0);
+  if (ok)
+    ok = png_image_write_to_memory(&png, encoded.data(), &bytes, 0, image.rgb.data(), 0, nullptr);
+  const std::string message = png.message;
+  png_image_free(&png);
+  if (!ok) throw IoError("cannot write " + path + ": " + message);
+  AtomicFile file(path);
+  file.Write(encoded.data(), bytes);
+  file.Commit();
 }
 
 Image ReadPng(const std::string& path) {

@@ -12,6 +12,7 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "core/json_file.h"
 
 #ifndef FACECAP_SOURCE_DIR
 #define FACECAP_SOURCE_DIR "."
@@ -21,6 +22,13 @@ namespace facecap {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
+namespace {
+// A landmark's position may lie this fraction of the mesh's bounding-box diagonal off the mesh.
+constexpr double kMaxSnapFraction = 0.05;
+// ... or this many mean edge lengths, whichever is more (small or coarse meshes).
+constexpr double kMaxSnapEdges = 3.0;
+}  // namespace
+
 const Landmark* LandmarkSet::Find(const std::string& name) const {
   for (const auto& l : landmarks) {
     if (l.name == name) return &l;
@@ -29,19 +37,20 @@ const Landmark* LandmarkSet::Find(const std::string& name) const {
 }
 
 LandmarkSet ReadLandmarks(const std::string& path) {
+  RequireRegularFile(path, "landmarks file");
   std::ifstream in(path);
   if (!in) throw IoError(path + ": cannot open the landmarks file (missing or unreadable)");
   json doc;
   try {
-    doc = json::parse(in);
-  } catch (const json::parse_error& e) {
+    doc = ParseJsonChecked(in, path);
+  } catch (const json::exception& e) {
     throw InvalidInput(path + ": not valid JSON (" + std::string(e.what()) + ")");
   }
   if (!doc.is_object()) throw InvalidInput(path + ": expected a JSON object");
   LandmarkSet set;
   for (auto it = doc.begin(); it != doc.end(); ++it) {
     if (it.key() != "mm_per_unit" && it.key() != "landmarks" && it.key() != "source" &&
-        it.key() != "intercanthal_width_mm" && it.key() != "comment") {
+        it.key() != "intercanthal_width_mm" && it.key() != "comment" && it.key() != "written_by") {
       throw InvalidInput(path + ": unknown key '" + it.key() + "'");
     }
   }
@@ -64,10 +73,17 @@ LandmarkSet ReadLandmarks(const std::string& path) {
     Landmark l;
     l.name = entry["name"].get<std::string>();
     if (entry.contains("vertex")) {
-      if (!entry["vertex"].is_number_integer() || entry["vertex"].get<int64_t>() < 0) {
-        throw InvalidInput(where + " (" + l.name + "): vertex must be a non-negative integer");
+      const json& v = entry["vertex"];
+      const bool whole = v.is_number_unsigned()
+                             ? v.get<uint64_t>() <= uint64_t(std::numeric_limits<int32_t>::max())
+                             : v.is_number_integer() && v.get<int64_t>() >= 0 &&
+                                   v.get<int64_t>() <= std::numeric_limits<int32_t>::max();
+      if (!whole) {
+        throw InvalidInput(where + " (" + l.name + "): vertex must be a whole number from 0 to " +
+                           std::to_string(std::numeric_limits<int32_t>::max()) + ", got " +
+                           v.dump());
       }
-      l.vertex = entry["vertex"].get<int>();
+      l.vertex = static_cast<int>(v.get<int64_t>());
     }
     if (entry.contains("position")) {
       const auto& p = entry["position"];
@@ -94,6 +110,7 @@ LandmarkSet ReadLandmarks(const std::string& path) {
 
 void WriteLandmarks(const std::string& path, const LandmarkSet& set) {
   json doc;
+  doc["written_by"] = "facecap";
   if (set.mm_per_unit) doc["mm_per_unit"] = *set.mm_per_unit;
   doc["landmarks"] = json::array();
   for (const auto& l : set.landmarks) {
@@ -103,11 +120,7 @@ void WriteLandmarks(const std::string& path, const LandmarkSet& set) {
     if (l.position) entry["position"] = {l.position->x(), l.position->y(), l.position->z()};
     doc["landmarks"].push_back(entry);
   }
-  WriteAtomically(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp);
-    out << doc.dump(2) << "\n";
-    if (!out) throw IoError("cannot write " + path);
-  });
+  WriteTextAtomically(path, doc.dump(2) + "\n");
 }
 
 void ResolveLandmarks(LandmarkSet* set, const Mesh& mesh, const std::string& name) {
@@ -126,6 +139,26 @@ void ResolveLandmarks(LandmarkSet* set, const Mesh& mesh, const std::string& nam
           best = d;
           l.vertex = vh.idx();
         }
+      }
+      // A position far off the mesh is a file for another mesh, unit or frame: say so rather
+      // than snap it to whatever vertex happens to be nearest.
+      Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+      Eigen::Vector3d hi = -lo;
+      for (const auto vh : mesh.vertices()) {
+        lo = lo.cwiseMin(mesh.point(vh));
+        hi = hi.cwiseMax(mesh.point(vh));
+      }
+      const double size = (hi - lo).norm();
+      double edges = 0;
+      for (const auto eh : mesh.edges()) edges += mesh.calc_edge_length(eh);
+      const double mean_edge = mesh.n_edges() > 0 ? edges / mesh.n_edges() : 0.0;
+      const double distance = std::sqrt(best);
+      if (distance > std::max(kMaxSnapFraction * size, kMaxSnapEdges * mean_edge)) {
+        throw InvalidInput(name + ": landmark " + l.name + " lies " + FormatNumber(distance) +
+                           " units from the nearest vertex (" + std::to_string(l.vertex) +
+                           "), more than " + FormatNumber(100 * kMaxSnapFraction) +
+                           " % of the mesh's size (" + FormatNumber(size) +
+                           "): is it in the mesh's units and frame?");
       }
     }
     l.position = mesh.point(Mesh::VertexHandle(l.vertex));

@@ -3,15 +3,19 @@
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/Mesh/PolyMesh_ArrayKernelT.hh>
 #include <OpenMesh/Core/System/omstream.hh>
-
 #include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <vector>
 
 #include "core/error.h"
 #include "core/files.h"
 #include "core/mesh_check.h"
+#include "core/ply.h"
 
 namespace facecap {
 namespace {
@@ -51,22 +55,6 @@ bool IsColorProperty(const std::string& name) {
          name == "diffuse_red" || name == "diffuse_green" || name == "diffuse_blue";
 }
 
-// Reads the header of a PLY file, up to and including the end_header line. OpenMesh 9.0 loops
-// until memory runs out on a header without end_header (a truncated file), so facecap checks.
-std::string ReadPlyHeader(std::istream& in, const std::string& path) {
-  constexpr size_t kMaxHeaderBytes = 1 << 20;
-  std::string header, line;
-  bool first = true;
-  while (header.size() < kMaxHeaderBytes && std::getline(in, line)) {
-    header += line + "\n";
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (first && line != "ply") throw IoError(path + ": not a PLY file (no 'ply' signature)");
-    first = false;
-    if (line == "end_header") return header;
-  }
-  throw IoError(path + ": truncated or corrupt PLY header (no end_header line)");
-}
-
 // Changes "property uchar NAME" (or char, uint8, int8) to "property int NAME" in an ASCII PLY
 // header for every scalar property but colours; returns the names changed.
 std::vector<std::string> RetypeCharPropertiesAsInt(std::string* header) {
@@ -99,6 +87,187 @@ void RetypeIntPropertiesAsUchar(std::string* text, const std::vector<std::string
     if (at == std::string::npos || at > header_end) continue;
     text->replace(at, from.size(), "property uchar " + name + "\n");
   }
+}
+
+// Reads a whole file into memory (the checks below need all of it; OpenMesh then reads it from
+// memory). Throws IoError naming the file.
+std::string ReadWholeFile(const std::string& path) {
+  RequireRegularFile(path, "mesh");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(path + ": cannot open the file (missing or unreadable)");
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  if (size < 0) throw IoError(path + ": cannot read the file");
+  in.seekg(0);
+  std::string bytes(static_cast<size_t>(size), '\0');
+  if (size > 0 && !in.read(bytes.data(), size)) throw IoError(path + ": cannot read the file");
+  return bytes;
+}
+
+// What an OBJ file declares, once every line has been checked.
+struct ObjCounts {
+  int64_t vertices = 0;
+  int64_t faces = 0;
+};
+
+// Checks every line of an OBJ file: "v" with 3, 4, 6 or 7 finite numbers, "vt"/"vn" with finite
+// numbers, "f" with at least 3 distinct corners, each a vertex (texture, normal) index in range;
+// the statements OpenMesh ignores (o, g, s, usemtl, mtllib, l, p) are allowed, anything else is
+// refused with its line number, as is a negative (relative) index, which OpenMesh 9.0 drops.
+ObjCounts CheckObj(const std::string& text, const std::string& path) {
+  ObjCounts counts;
+  int64_t texcoords = 0, normals = 0;
+  struct Corner {
+    int64_t v, t, n;
+    int64_t line;
+  };
+  std::vector<Corner> corners;
+  std::vector<int64_t> face_start;
+  size_t at = 0;
+  int64_t line_number = 0;
+  auto fail = [&](const std::string& what) {
+    throw InvalidInput(path + ":" + std::to_string(line_number) + ": " + what);
+  };
+  auto number = [&](const std::string& word, double* value) {
+    const char* b = word.c_str();
+    char* e = nullptr;
+    errno = 0;
+    *value = std::strtod(b, &e);
+    return e != b && *e == '\0' && std::isfinite(*value) &&
+           word.find_first_of("xXnN") == std::string::npos;  // no hex, nan or inf
+  };
+  while (at < text.size()) {
+    size_t nl = text.find('\n', at);
+    if (nl == std::string::npos) nl = text.size();
+    std::string line = text.substr(at, nl - at);
+    at = nl + 1;
+    ++line_number;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    const size_t hash = line.find('#');
+    if (hash != std::string::npos) line.erase(hash);
+    std::istringstream words(line);
+    std::string key;
+    if (!(words >> key)) continue;
+    std::vector<std::string> args;
+    for (std::string w; words >> w;) args.push_back(w);
+    if (key == "v" || key == "vt" || key == "vn") {
+      const size_t n = args.size();
+      const bool ok = key == "v"    ? (n == 3 || n == 4 || n == 6 || n == 7)
+                      : key == "vt" ? (n >= 1 && n <= 3)
+                                    : n == 3;
+      if (!ok) fail("'" + key + "' with " + std::to_string(n) + " numbers");
+      for (const std::string& w : args) {
+        double value;
+        if (!number(w, &value)) {
+          fail(key == "v" ? "vertex " + std::to_string(counts.vertices + 1) +
+                                " has the coordinate '" + w + "' (a finite number is needed)"
+                          : "'" + key + "' has '" + w + "' (a finite number is needed)");
+        }
+      }
+      (key == "v" ? counts.vertices : key == "vt" ? texcoords : normals) += 1;
+    } else if (key == "f") {
+      if (args.size() < 3)
+        fail("a face with " + std::to_string(args.size()) + " corners (at least 3)");
+      if (args.size() > 1024) fail("a face with " + std::to_string(args.size()) + " corners");
+      face_start.push_back(static_cast<int64_t>(corners.size()));
+      for (const std::string& w : args) {
+        Corner c{0, 0, 0, line_number};
+        int64_t* slots[3] = {&c.v, &c.t, &c.n};
+        size_t part = 0, begin = 0;
+        for (size_t i = 0; i <= w.size(); ++i) {
+          if (i < w.size() && w[i] != '/') continue;
+          if (part > 2) fail("the face corner '" + w + "' has more than three parts");
+          const std::string field = w.substr(begin, i - begin);
+          if (!field.empty()) {
+            if (field.size() > 12 || field.find_first_not_of("-+0123456789") != std::string::npos) {
+              fail("the face corner '" + w + "' is not made of whole numbers");
+            }
+            const long long v = std::stoll(field);
+            if (v < 0) {
+              fail("the face corner '" + w +
+                   "' uses a relative (negative) index; write absolute indices");
+            }
+            if (v == 0 || v > std::numeric_limits<int32_t>::max()) {
+              fail("the face corner '" + w + "' has the index " + field + " (indices start at 1)");
+            }
+            *slots[part] = v;
+          } else if (part == 0) {
+            fail("the face corner '" + w + "' has no vertex index");
+          }
+          ++part;
+          begin = i + 1;
+        }
+        corners.push_back(c);
+      }
+      ++counts.faces;
+    } else if (key == "o" || key == "g" || key == "s" || key == "usemtl" || key == "mtllib" ||
+               key == "l" || key == "p" || key == "vp") {
+      continue;
+    } else {
+      fail("unknown statement '" + key.substr(0, 20) + "'");
+    }
+  }
+  // Indices may refer to vertices declared later in the file; check them against the totals.
+  face_start.push_back(static_cast<int64_t>(corners.size()));
+  for (size_t f = 0; f + 1 < face_start.size(); ++f) {
+    std::vector<int64_t> used;
+    for (int64_t i = face_start[f]; i < face_start[f + 1]; ++i) {
+      const Corner& c = corners[static_cast<size_t>(i)];
+      line_number = c.line;
+      if (c.v > counts.vertices) {
+        fail("face " + std::to_string(f) + " uses vertex " + std::to_string(c.v) +
+             "; the file has " + std::to_string(counts.vertices));
+      }
+      if (c.t > texcoords)
+        fail("face " + std::to_string(f) + " uses texture coordinate " + std::to_string(c.t) +
+             "; the file has " + std::to_string(texcoords));
+      if (c.n > normals)
+        fail("face " + std::to_string(f) + " uses normal " + std::to_string(c.n) +
+             "; the file has " + std::to_string(normals));
+      used.push_back(c.v);
+    }
+    std::sort(used.begin(), used.end());
+    if (std::adjacent_find(used.begin(), used.end()) != used.end()) {
+      fail("face " + std::to_string(f) + " uses a vertex twice");
+    }
+  }
+  if (counts.vertices == 0) throw InvalidInput(path + ": the OBJ file has no vertices");
+  return counts;
+}
+
+// A read-only stream over a buffer (OpenMesh reads the checked bytes from memory).
+class MemoryBuffer : public std::streambuf {
+ public:
+  MemoryBuffer(const char* data, size_t size) {
+    char* p = const_cast<char*>(data);
+    setg(p, p, p + size);
+  }
+
+ protected:
+  pos_type seekoff(off_type off, std::ios_base::seekdir dir, std::ios_base::openmode) override {
+    char* target = dir == std::ios_base::beg   ? eback() + off
+                   : dir == std::ios_base::cur ? gptr() + off
+                                               : egptr() + off;
+    if (target < eback() || target > egptr()) return pos_type(off_type(-1));
+    setg(eback(), target, egptr());
+    return pos_type(target - eback());
+  }
+  pos_type seekpos(pos_type pos, std::ios_base::openmode mode) override {
+    return seekoff(off_type(pos), std::ios_base::beg, mode);
+  }
+};
+
+// The line facecap puts into every PLY header it writes (core/output_folder.h recognises its
+// files).
+constexpr const char* kPlySignature = "comment written by facecap";
+
+// Inserts the signature after the format line of a PLY held in `text`.
+void SignPly(std::string* text) {
+  const size_t format = text->find("\nformat ");
+  if (format == std::string::npos) return;
+  const size_t eol = text->find('\n', format + 1);
+  if (eol == std::string::npos) return;
+  text->insert(eol + 1, std::string(kPlySignature) + "\n");
 }
 
 }  // namespace
@@ -141,29 +310,30 @@ Mesh ReadMesh(const std::string& path, const MeshReadOptions& options, MeshReadR
               VertexProperties* attributes) {
   SilenceOpenMesh();
   CheckSupportedExtension(path);
-  {
-    std::ifstream probe(path, std::ios::binary);
-    if (!probe) throw IoError(path + ": cannot open the file (missing or unreadable)");
-    if (probe.peek() == std::ifstream::traits_type::eof()) {
-      throw InvalidInput(path + ": the file is empty");
-    }
-  }
+  std::string bytes = ReadWholeFile(path);
+  if (bytes.empty()) throw InvalidInput(path + ": the file is empty");
 
-  // PLY: check the header first; an ASCII file with char properties is read from memory with
-  // those properties declared as int (see RetypeCharPropertiesAsInt).
+  // Everything is checked before OpenMesh sees the file (core/ply.h): OpenMesh 9.0 crashes,
+  // loops or runs out of memory on malformed headers, and drops bad faces and vertices silently.
+  const bool ply = FileExtension(path) == "ply";
+  int64_t expected_vertices = 0, expected_faces = 0;
   std::vector<std::string> char_properties;
-  std::string retyped_file;
-  if (FileExtension(path) == "ply") {
-    std::ifstream in(path, std::ios::binary);
-    std::string header = ReadPlyHeader(in, path);
-    if (header.find("\nformat ascii") != std::string::npos) {
-      char_properties = RetypeCharPropertiesAsInt(&header);
-      if (!char_properties.empty()) {
-        std::ostringstream body;
-        body << in.rdbuf();
-        retyped_file = header + body.str();
-      }
+  if (ply) {
+    const PlyHeader header = ParsePlyHeader(bytes.data(), bytes.size(), path);
+    CheckPlyBody(bytes.data(), bytes.size(), header, path, PlyMeshRequirements{});
+    expected_vertices = header.Find("vertex")->count;
+    expected_faces = header.Find("face")->count;
+    // An ASCII file with char properties is read with those properties declared as int (see
+    // RetypeCharPropertiesAsInt).
+    if (header.format == PlyHeader::Format::kAscii) {
+      std::string text = bytes.substr(0, header.body_offset);
+      char_properties = RetypeCharPropertiesAsInt(&text);
+      if (!char_properties.empty()) bytes = text + bytes.substr(header.body_offset);
     }
+  } else {
+    const ObjCounts counts = CheckObj(bytes, path);
+    expected_vertices = counts.vertices;
+    expected_faces = counts.faces;
   }
 
   PolyMesh poly;
@@ -171,15 +341,24 @@ Mesh ReadMesh(const std::string& path, const MeshReadOptions& options, MeshReadR
   OpenMesh::IO::Options read_options = OpenMesh::IO::Options::Custom;
   read_options += OpenMesh::IO::Options::VertexColor;
   bool read_ok = false;
-  if (char_properties.empty()) {
-    read_ok = OpenMesh::IO::read_mesh(poly, path, read_options);
-  } else {
-    std::istringstream in(retyped_file);
-    read_ok = OpenMesh::IO::read_mesh(poly, in, ".ply", read_options);
+  {
+    MemoryBuffer buffer(bytes.data(), bytes.size());
+    std::istream in(&buffer);
+    read_ok = OpenMesh::IO::read_mesh(poly, in, ply ? ".ply" : ".obj", read_options);
   }
   if (!read_ok) {
     throw IoError(path + ": not a readable " + FileExtension(path) +
                   " mesh (corrupt or truncated file)");
+  }
+  if (static_cast<int64_t>(poly.n_vertices()) < expected_vertices) {
+    throw InvalidInput(path + ": OpenMesh read " + std::to_string(poly.n_vertices()) + " of the " +
+                       std::to_string(expected_vertices) + " vertices");
+  }
+  if (static_cast<int64_t>(poly.n_faces()) != expected_faces) {
+    throw TopologyError(path + ": " + std::to_string(expected_faces - int64_t(poly.n_faces())) +
+                        " of the " + std::to_string(expected_faces) +
+                        " faces could not be added (they make non-manifold edges or repeat "
+                        "another face)");
   }
 
   MeshReadReport local_report;
@@ -315,22 +494,18 @@ void WriteMesh(const std::string& path, const Mesh& mesh, const VertexProperties
     }
     write_options += OpenMesh::IO::Options::VertexColor;
   }
-  WriteAtomically(path, [&](const std::string& tmp) {
-    if (uchar_as_int) {
-      std::ostringstream text;
-      if (!OpenMesh::IO::write_mesh(out, text, ".ply", write_options, 10)) {
-        throw IoError("cannot write " + path);
-      }
-      std::string content = text.str();
-      RetypeIntPropertiesAsUchar(&content, uchar_names);
-      std::ofstream file(tmp, std::ios::binary);
-      file << content;
-      file.close();
-      if (!file) throw IoError("cannot write " + path);
-    } else if (!OpenMesh::IO::write_mesh(out, tmp, write_options, 10)) {
-      throw IoError("cannot write " + path);
-    }
-  });
+  std::ostringstream text;
+  if (!OpenMesh::IO::write_mesh(out, text, ply ? ".ply" : ".obj", write_options, 10)) {
+    throw IoError("cannot write " + path + ": OpenMesh could not encode the mesh");
+  }
+  std::string content = text.str();
+  if (ply) {
+    if (uchar_as_int) RetypeIntPropertiesAsUchar(&content, uchar_names);
+    SignPly(&content);
+  } else {
+    content = "# written by facecap\n" + content;
+  }
+  WriteTextAtomically(path, content);
 }
 
 }  // namespace facecap

@@ -171,9 +171,7 @@ void WritePc2(const std::string& path, const PointCache& cache) {
   if (cache.xyz.size() != size_t(cache.num_points) * cache.num_samples * 3) {
     throw InvalidInput("cannot write " + path + ": point cache data does not match its header");
   }
-  WriteAtomically(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out) throw IoError("cannot write " + path);
+  WriteAtomically(path, [&](std::ostream& out) {
     const int32_t version = 1, num_points = cache.num_points, num_samples = cache.num_samples;
     out.write(kPc2Magic, 12);
     out.write(reinterpret_cast<const char*>(&version), 4);
@@ -182,8 +180,6 @@ void WritePc2(const std::string& path, const PointCache& cache) {
     out.write(reinterpret_cast<const char*>(&cache.sample_rate), 4);
     out.write(reinterpret_cast<const char*>(&num_samples), 4);
     out.write(reinterpret_cast<const char*>(cache.xyz.data()), cache.xyz.size() * 4);
-    out.close();
-    if (!out) throw IoError("cannot write " + path + " (disk full?)");
   });
 }
 

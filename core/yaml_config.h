@@ -6,10 +6,21 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
+#include <limits>
 #include <set>
 #include <string>
 
 namespace facecap {
+
+// Nesting deeper than this is refused before a YAML parser sees the text.
+inline constexpr int kMaxYamlDepth = 32;
+
+// Throws InvalidInput "PATH:LINE: nested deeper than N levels" for a YAML text whose block or
+// flow nesting exceeds `max_depth` (yaml-cpp and OpenCV's FileStorage parse recursively and
+// crash on deep input). Also used for rig.yaml before OpenCV reads it.
+void CheckYamlNesting(const std::string& text, const std::string& path,
+                      int max_depth = kMaxYamlDepth);
 
 class YamlConfig {
  public:
@@ -63,8 +74,11 @@ bool YamlConfig::Get(const YAML::Node& map, const std::string& where, const std:
       if constexpr (std::is_same_v<T, bool>) {
         *value = node.as<bool>();
       } else if constexpr (std::is_integral_v<T>) {
+        // Whole, and within T's range (99999999999 for an int is an error, not a wrapped value).
         const double d = node.as<double>();
-        ok = d == static_cast<double>(static_cast<long long>(d)) && !(std::is_unsigned_v<T> && d < 0);
+        ok = std::isfinite(d) && d == std::floor(d) &&
+             d >= static_cast<double>(std::numeric_limits<T>::min()) &&
+             d <= static_cast<double>(std::numeric_limits<T>::max());
         if (ok) *value = static_cast<T>(node.as<long long>());
       } else if constexpr (std::is_floating_point_v<T>) {
         *value = node.as<T>();
@@ -76,12 +90,17 @@ bool YamlConfig::Get(const YAML::Node& map, const std::string& where, const std:
     }
   }
   if (!ok) {
+    std::string range;
+    if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+      range = " from " + std::to_string(std::numeric_limits<T>::min()) + " to " +
+              std::to_string(std::numeric_limits<T>::max());
+    }
     const char* type = std::is_same_v<T, bool>       ? "true or false"
                        : std::is_unsigned_v<T>       ? "a non-negative whole number"
                        : std::is_integral_v<T>       ? "a whole number"
                        : std::is_floating_point_v<T> ? "a number"
                                                      : "a string";
-    Fail(node, Name(where, key), std::string("expected ") + type);
+    Fail(node, Name(where, key), std::string("expected ") + type + range);
   }
   return true;
 }

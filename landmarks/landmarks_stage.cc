@@ -19,6 +19,7 @@
 #include "core/landmarks_file.h"
 #include "core/log.h"
 #include "core/mesh_io.h"
+#include "core/output_folder.h"
 #include "core/sequence.h"
 
 namespace facecap {
@@ -122,6 +123,8 @@ LandmarksStageResult RunLandmarksStage(const std::string& session_dir,
   const SessionConfig session = LoadSessionConfig(session_dir);
   r.session = session.folder;
   const fs::path folder(session.folder);
+  const OutputFolderOptions out_options{"landmarks", false, {}, false, ""};
+  CheckOutputFolder((folder / "landmarks").string(), out_options);
   const CameraRig rig =
       ReadRigYaml(RequireFile(folder / "capture" / "rig.yaml", "facecap capture"));
   const SessionSync sync =
@@ -349,14 +352,10 @@ LandmarksStageResult RunLandmarksStage(const std::string& session_dir,
   }
   report["landmarks"] = list;
   report["warnings"] = r.warnings;
-  StagingFolder out((folder / "landmarks").string());
+  StagingFolder out((folder / "landmarks").string(), out_options);
   WriteLandmarks(out.File("landmarks.json"), set);
   if (picture.width > 0) WritePng(out.File("landmarks.png"), picture);
-  {
-    std::ofstream file(out.File("report.json"));
-    file << report.dump(2) << "\n";
-    if (!file) throw IoError("cannot write " + out.File("report.json"));
-  }
+  WriteTextAtomically(out.File("report.json"), report.dump(2) + "\n");
   out.Commit();
   r.out_dir = (folder / "landmarks").string();
   r.seconds = watch.Seconds();
@@ -392,6 +391,7 @@ MeshLandmarksSummary RunMeshLandmarksJob(const MeshLandmarksJob& job) {
   summary.population = job.population.empty() ? table.default_population : job.population;
   const Anthropometry::Population& population = table.Get(summary.population);
   summary.population_mean_mm = population.intercanthal_mean_mm;
+  CheckOutputFile(job.out_path, "landmarks", {job.mesh_path});
   MeshLandmarkOptions options = job.options;
   options.intercanthal_mean_mm = population.intercanthal_mean_mm;
   options.mm_per_unit = job.mm_per_unit;

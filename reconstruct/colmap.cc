@@ -1,7 +1,6 @@
 #include "reconstruct/colmap.h"
 
 #include <fcntl.h>
-#include <spawn.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -23,6 +22,7 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "core/log.h"
+#include "core/process.h"
 
 extern char** environ;
 
@@ -62,12 +62,7 @@ void RemovePath(const std::string& path) {
 
 // Writes `text` to `path` atomically.
 void WriteTextFile(const std::string& path, const std::string& text) {
-  WriteAtomically(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp, std::ios::binary);
-    out << text;
-    out.close();
-    if (!out) throw IoError("cannot write " + path);
-  });
+  WriteTextAtomically(path, text);
 }
 
 std::string Trim(const std::string& s) {
@@ -176,50 +171,23 @@ void RunColmap(const std::string& command, const ColmapArguments& arguments,
   }
   env.emplace_back("QT_QPA_PLATFORM=offscreen");
   if (!wait_policy) env.emplace_back("OMP_WAIT_POLICY=PASSIVE");
-  std::vector<char*> envp, argv;
-  for (std::string& s : env) envp.push_back(s.data());
-  envp.push_back(nullptr);
-  for (std::string& s : args) argv.push_back(s.data());
-  argv.push_back(nullptr);
-
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_adddup2(&actions, fd, 1);
-  posix_spawn_file_actions_adddup2(&actions, fd, 2);
-  pid_t pid = 0;
-  const int spawn_error =
-      posix_spawnp(&pid, options.executable.c_str(), &actions, nullptr, argv.data(), envp.data());
-  posix_spawn_file_actions_destroy(&actions);
-  ::close(fd);
-  if (spawn_error == ENOENT) {
-    throw ExternalToolError("COLMAP is not installed: `" + options.executable +
+  const Stopwatch watch;
+  ProcessResult result;
+  try {
+    result = RunProcess(args, env, fd,
+                        "COLMAP is not installed: `" + options.executable +
                             "` was not found (run scripts/setup.sh, which installs the Debian "
                             "package colmap, or set the path of the COLMAP program)");
+  } catch (...) {
+    ::close(fd);
+    throw;
   }
-  if (spawn_error != 0) {
-    throw ExternalToolError("cannot start `" + options.executable +
-                            "`: " + std::strerror(spawn_error) + " (command: " + line + ")");
-  }
-  const Stopwatch watch;
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0) {
-    if (errno != EINTR) {
-      throw ExternalToolError("lost the COLMAP process of `" + line + "`: " + std::strerror(errno));
-    }
-  }
+  ::close(fd);
   LogVerbose("colmap " + command + " finished in " + Short(watch.Seconds(), 2) + " s");
-  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return;
+  if (result.exited && result.exit_code == 0) return;
 
-  std::string what;
-  if (WIFEXITED(status)) {
-    what = "exit status " + std::to_string(WEXITSTATUS(status));
-    if (WEXITSTATUS(status) == 134) what += ", an abort";
-  } else if (WIFSIGNALED(status)) {
-    what = "killed by signal " + std::to_string(WTERMSIG(status));
-  } else {
-    what = "status " + std::to_string(status);
-  }
+  std::string what = result.Describe();
+  if (result.exited && result.exit_code == 134) what += ", an abort";
   std::string tail;
   for (const std::string& l : LastLines(log_path, options.error_log_lines)) {
     tail += (tail.empty() ? "" : " | ") + l;
@@ -1810,7 +1778,7 @@ void RunPoissonMesher(const std::string& fused_ply, const std::string& mesh_ply,
   const std::string logs_dir = (input_parent.empty() ? fs::path("logs") : input_parent / "logs");
   MakeDirectories(logs_dir);
   const std::string log = logs_dir + "/poisson_mesher.log";
-  WriteAtomically(mesh_ply, [&](const std::string& tmp) {
+  WriteAtomicallyViaPath(mesh_ply, [&](const std::string& tmp) {
     RunColmap("poisson_mesher",
               {{"input_path", fused_ply},
                {"output_path", tmp},

@@ -20,6 +20,7 @@
 #include "core/image.h"
 #include "core/log.h"
 #include "core/mesh_io.h"
+#include "core/output_folder.h"
 #include "core/render.h"
 #include "core/sequence.h"
 #include "reconstruct/register.h"
@@ -901,12 +902,23 @@ nlohmann::json VertexErrorsJson(const ReconstructEvaluation& r) {
 
 ReconstructEvaluation RunReconstructEvaluation(const std::string& session_folder,
                                                const ReconstructEvaluationOptions& options,
-                                               const std::string& out_dir) {
-  ReconstructEvaluation r = EvaluateReconstruct(session_folder, options);
+                                               const std::string& out_dir, bool force) {
   std::string out_text = out_dir;
   while (out_text.size() > 1 && out_text.back() == '/') out_text.pop_back();
+  const fs::path session_path = fs::absolute(session_folder).lexically_normal();
   const fs::path out =
-      out_text.empty() ? fs::path(r.session) / "evaluation" / "reconstruct" : fs::path(out_text);
+      out_text.empty() ? session_path / "evaluation" / "reconstruct" : fs::path(out_text);
+  const OutputFolderOptions out_options{
+      "evaluate",
+      force,
+      {(session_path / "reconstruct").string(), (session_path / "capture").string(),
+       (session_path / "ground_truth").string(), (session_path / "session.yaml").string()},
+      false,
+      out_text.empty() ? "" : "--out"};
+  if (fs::is_directory(out.parent_path().empty() ? fs::path(".") : out.parent_path())) {
+    CheckOutputFolder(out.string(), out_options);  // before the work
+  }
+  ReconstructEvaluation r = EvaluateReconstruct(session_folder, options);
   const fs::path parent = out.parent_path().empty() ? fs::path(".") : out.parent_path();
   std::error_code ec;
   fs::create_directories(parent, ec);
@@ -915,7 +927,7 @@ ReconstructEvaluation RunReconstructEvaluation(const std::string& session_folder
                   (ec ? " (" + ec.message() + ")" : std::string()));
   }
   // Written beside out_dir under a temporary name, renamed over it when complete.
-  StagingFolder staging(out.string());
+  StagingFolder staging(out.string(), out_options);
   WriteTextAtomically(staging.File("evaluation.json"), EvaluationJson(r, options).dump(2) + "\n");
   WriteTextAtomically(staging.File("vertex_errors.json"), VertexErrorsJson(r).dump() + "\n");
   const Mesh reference =

@@ -251,6 +251,6 @@ ReconstructEvaluation EvaluateReconstruct(const std::string& session_folder,
 // folder cannot be written; nothing is left at out_dir then.
 ReconstructEvaluation RunReconstructEvaluation(const std::string& session_folder,
                                                const ReconstructEvaluationOptions& options = {},
-                                               const std::string& out_dir = "");
+                                               const std::string& out_dir = "", bool force = false);
 
 }  // namespace facecap

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -15,6 +16,7 @@
 #include "core/files.h"
 #include "core/log.h"
 #include "core/mesh_io.h"
+#include "core/output_folder.h"
 #include "core/sequence.h"
 
 namespace facecap {
@@ -280,6 +282,43 @@ std::string ReconstructResult::ToText() const {
   return s.str();
 }
 
+namespace {
+
+// Copies every COLMAP log of a failed reconstruction from the staging folder into SESSION/logs/
+// (a folder of its own, replaced at the next failure) and points the message's "full log: "
+// there. Returns the message unchanged when nothing could be kept.
+std::string KeepColmapLogs(const std::string& message, const std::string& staging,
+                           const std::string& session) {
+  try {
+    std::vector<fs::path> logs;
+    std::error_code ec;
+    for (fs::recursive_directory_iterator it(staging, ec), end; !ec && it != end;
+         it.increment(ec)) {
+      if (it->is_regular_file(ec) && it->path().extension() == ".log") logs.push_back(it->path());
+    }
+    if (logs.empty()) return message;
+    std::sort(logs.begin(), logs.end());
+    const std::string folder = (fs::path(session) / "logs").string();
+    StagingFolder out(folder, OutputFolderOptions{"logs", false, {}, false, ""});
+    std::string text = message;
+    for (const fs::path& log : logs) {
+      const std::string name = log.filename().string();
+      std::ifstream in(log, std::ios::binary);
+      std::stringstream content;
+      content << in.rdbuf();
+      WriteTextAtomically(out.File(name), content.str());
+      const size_t at = text.find(log.string());
+      if (at != std::string::npos) text.replace(at, log.string().size(), folder + "/" + name);
+    }
+    out.Commit();
+    return text;
+  } catch (const std::exception&) {
+    return message;
+  }
+}
+
+}  // namespace
+
 ReconstructResult RunReconstructStage(const std::string& session_or_yaml,
                                       const ReconstructOptions& options) {
   const Stopwatch total;
@@ -290,6 +329,8 @@ ReconstructResult RunReconstructStage(const std::string& session_or_yaml,
   r.session_folder = session.folder;
   r.output_folder = (fs::path(session.folder) / "reconstruct").string();
   r.cameras = session.camera_count();
+  const OutputFolderOptions out_options{"reconstruct", false, {}, false, ""};
+  CheckOutputFolder(r.output_folder, out_options);
 
   const std::string capture_dir = (fs::path(session.folder) / "capture").string();
   const std::string rig_path = capture_dir + "/rig.yaml";
@@ -339,110 +380,114 @@ ReconstructResult RunReconstructStage(const std::string& session_or_yaml,
           std::to_string(r.first_frame) + " to " +
           std::to_string(r.first_frame + r.frame_count - 1));
 
-  StagingFolder out(r.output_folder);
-  SessionFrames frames(session, rig, sync, r.first_frame);
+  StagingFolder out(r.output_folder, out_options);
+  try {
+    SessionFrames frames(session, rig, sync, r.first_frame);
 
-  // 1. The reference frame.
-  Stopwatch step;
-  std::vector<Image> reference_images;
-  for (int c = 0; c < r.cameras; ++c) reference_images.push_back(frames.Frame(c, 0));
-  r.decode_seconds = step.Seconds();
+    // 1. The reference frame.
+    Stopwatch step;
+    std::vector<Image> reference_images;
+    for (int c = 0; c < r.cameras; ++c) reference_images.push_back(frames.Frame(c, 0));
+    r.decode_seconds = step.Seconds();
 
-  // 2. The rig against the footage.
-  StereoOptions stereo = options.stereo;
-  const std::string workspace_root = out.File("colmap");
-  if (options.check_rig) {
-    step = Stopwatch();
-    LogInfo("reconstruct: checking the rig against the reference frame with COLMAP");
-    const ColmapWorkspace workspace = WriteColmapWorkspace(workspace_root, rig, reference_images);
-    r.rig_check = CheckRigAgainstFootage(workspace, options.rig_check);
-    r.rig_checked = true;
-    r.rig_check_seconds = step.Seconds();
-    double near_mm = 0.0, far_mm = 0.0;
-    if (options.depth_range_from_sparse &&
-        SparseDepthRange(rig, r.rig_check.triangulated, &near_mm, &far_mm)) {
-      stereo.min_depth_mm = std::max(1.0, near_mm - options.depth_margin_mm);
-      stereo.max_depth_mm = far_mm + options.depth_margin_mm;
+    // 2. The rig against the footage.
+    StereoOptions stereo = options.stereo;
+    const std::string workspace_root = out.File("colmap");
+    if (options.check_rig) {
+      step = Stopwatch();
+      LogInfo("reconstruct: checking the rig against the reference frame with COLMAP");
+      const ColmapWorkspace workspace = WriteColmapWorkspace(workspace_root, rig, reference_images);
+      r.rig_check = CheckRigAgainstFootage(workspace, options.rig_check);
+      r.rig_checked = true;
+      r.rig_check_seconds = step.Seconds();
+      double near_mm = 0.0, far_mm = 0.0;
+      if (options.depth_range_from_sparse &&
+          SparseDepthRange(rig, r.rig_check.triangulated, &near_mm, &far_mm)) {
+        stereo.min_depth_mm = std::max(1.0, near_mm - options.depth_margin_mm);
+        stereo.max_depth_mm = far_mm + options.depth_margin_mm;
+      }
     }
+    r.min_depth_mm = stereo.min_depth_mm;
+    r.max_depth_mm = stereo.max_depth_mm;
+
+    // 3. Dense geometry of the reference frame.
+    step = Stopwatch();
+    LogInfo("reconstruct: dense stereo, depth " + FormatFixed(stereo.min_depth_mm, 0) + " to " +
+            FormatFixed(stereo.max_depth_mm, 0) + " mm");
+    const StereoDepth depth = ComputeStereoDepth(rig, reference_images, stereo);
+    std::vector<DenseView> views;
+    for (int c = 0; c < r.cameras; ++c) {
+      const CameraDepth& d = depth.cameras[c];
+      r.stereo_valid_pixels.push_back(d.ValidCount());
+      if (d.pair_count == 0 || d.ValidCount() == 0) continue;
+      views.push_back(
+          {d.camera, UndistortFootage(rig.cameras[c], reference_images[c]), d.depth_mm, d.normals});
+    }
+    r.stereo_seconds = step.Seconds();
+    if (views.size() < 2) {
+      throw InvalidInput("reconstruct: stereo found depth in " + std::to_string(views.size()) +
+                         " camera(s) of the reference frame (need 2): do neighbouring cameras "
+                         "overlap, and is the face within the depth range " +
+                         FormatFixed(stereo.min_depth_mm, 0) + " to " +
+                         FormatFixed(stereo.max_depth_mm, 0) + " mm?");
+    }
+    step = Stopwatch();
+    const std::string dense_dir = workspace_root + "/dense";
+    fs::create_directories(workspace_root);
+    WriteDenseWorkspace(dense_dir, views, options.dense);
+    const std::string fused_path = RunStereoFusion(dense_dir, options.fusion);
+    const FusedPoints fused = ReadFusedPly(fused_path);
+    r.fused_points = static_cast<int>(fused.positions_mm.rows());
+    r.fusion_seconds = step.Seconds();
+
+    step = Stopwatch();
+    const std::string poisson_path = dense_dir + "/meshed-poisson.ply";
+    RunPoissonMesher(fused_path, poisson_path, options.poisson);
+    MeshReadOptions read;
+    read.check = false;
+    const Mesh poisson = ReadMesh(poisson_path, read);
+    r.poisson_vertices = static_cast<int>(poisson.n_vertices());
+    r.poisson_seconds = step.Seconds();
+
+    step = Stopwatch();
+    const Mesh reference =
+        CleanupMesh(poisson, fused.positions_mm.cast<float>(), options.cleanup, &r.cleanup);
+    r.vertices = static_cast<int>(reference.n_vertices());
+    r.faces = static_cast<int>(reference.n_faces());
+    r.cleanup_seconds = step.Seconds();
+    LogInfo("reconstruct: reference mesh: " + r.cleanup.Summary());
+
+    // 4. Tracking.
+    step = Stopwatch();
+    std::vector<Image> last_images = reference_images;
+    CallbackFrameSource source(std::vector<int>(r.cameras, r.frame_count),
+                               [&](int camera, int frame) {
+                                 if (frame == 0) return reference_images[camera];
+                                 Image image = frames.Frame(camera, frame);
+                                 if (frame == r.frame_count - 1) last_images[camera] = image;
+                                 return image;
+                               });
+    TrackingResult tracked = TrackMesh(rig, source, reference, options.tracking);
+    tracked.sequence.set_sample_rate(static_cast<float>(session.frames_per_second.value_or(30.0)));
+    r.quality = tracked.quality;
+    r.tracking_seconds = step.Seconds();
+
+    // 5. Outputs.
+    WriteMesh(out.File("reference.ply"), reference);
+    WriteMesh(out.File("sequence.ply"), tracked.sequence.FrameMesh(0));
+    WriteSequencePc2(out.File("sequence.pc2"), tracked.sequence, r.first_frame);
+    const int overlay_camera = options.overlay_camera >= 0 ? options.overlay_camera : r.cameras / 2;
+    WritePng(out.File("overlay.png"),
+             OverlayPicture(rig.cameras[overlay_camera], reference_images[overlay_camera],
+                            last_images[overlay_camera], tracked.sequence, r.first_frame));
+    r.total_seconds = total.Seconds();
+    r.cpu_seconds = ProcessCpuSeconds(/*include_children=*/true) - cpu_start;
+    WriteTextAtomically(out.File("reconstruct.json"), ResultJson(r, session).dump(2) + "\n");
+    out.Commit();
+  } catch (const ExternalToolError& e) {
+    // The COLMAP logs live in the staging folder, which goes when the stage fails: keep them.
+    throw ExternalToolError(KeepColmapLogs(e.what(), out.dir(), session.folder));
   }
-  r.min_depth_mm = stereo.min_depth_mm;
-  r.max_depth_mm = stereo.max_depth_mm;
-
-  // 3. Dense geometry of the reference frame.
-  step = Stopwatch();
-  LogInfo("reconstruct: dense stereo, depth " + FormatFixed(stereo.min_depth_mm, 0) + " to " +
-          FormatFixed(stereo.max_depth_mm, 0) + " mm");
-  const StereoDepth depth = ComputeStereoDepth(rig, reference_images, stereo);
-  std::vector<DenseView> views;
-  for (int c = 0; c < r.cameras; ++c) {
-    const CameraDepth& d = depth.cameras[c];
-    r.stereo_valid_pixels.push_back(d.ValidCount());
-    if (d.pair_count == 0 || d.ValidCount() == 0) continue;
-    views.push_back(
-        {d.camera, UndistortFootage(rig.cameras[c], reference_images[c]), d.depth_mm, d.normals});
-  }
-  r.stereo_seconds = step.Seconds();
-  if (views.size() < 2) {
-    throw InvalidInput("reconstruct: stereo found depth in " + std::to_string(views.size()) +
-                       " camera(s) of the reference frame (need 2): do neighbouring cameras "
-                       "overlap, and is the face within the depth range " +
-                       FormatFixed(stereo.min_depth_mm, 0) + " to " + FormatFixed(stereo.max_depth_mm, 0) +
-                       " mm?");
-  }
-  step = Stopwatch();
-  const std::string dense_dir = workspace_root + "/dense";
-  fs::create_directories(workspace_root);
-  WriteDenseWorkspace(dense_dir, views, options.dense);
-  const std::string fused_path = RunStereoFusion(dense_dir, options.fusion);
-  const FusedPoints fused = ReadFusedPly(fused_path);
-  r.fused_points = static_cast<int>(fused.positions_mm.rows());
-  r.fusion_seconds = step.Seconds();
-
-  step = Stopwatch();
-  const std::string poisson_path = dense_dir + "/meshed-poisson.ply";
-  RunPoissonMesher(fused_path, poisson_path, options.poisson);
-  MeshReadOptions read;
-  read.check = false;
-  const Mesh poisson = ReadMesh(poisson_path, read);
-  r.poisson_vertices = static_cast<int>(poisson.n_vertices());
-  r.poisson_seconds = step.Seconds();
-
-  step = Stopwatch();
-  const Mesh reference =
-      CleanupMesh(poisson, fused.positions_mm.cast<float>(), options.cleanup, &r.cleanup);
-  r.vertices = static_cast<int>(reference.n_vertices());
-  r.faces = static_cast<int>(reference.n_faces());
-  r.cleanup_seconds = step.Seconds();
-  LogInfo("reconstruct: reference mesh: " + r.cleanup.Summary());
-
-  // 4. Tracking.
-  step = Stopwatch();
-  std::vector<Image> last_images = reference_images;
-  CallbackFrameSource source(std::vector<int>(r.cameras, r.frame_count),
-                             [&](int camera, int frame) {
-                               if (frame == 0) return reference_images[camera];
-                               Image image = frames.Frame(camera, frame);
-                               if (frame == r.frame_count - 1) last_images[camera] = image;
-                               return image;
-                             });
-  TrackingResult tracked = TrackMesh(rig, source, reference, options.tracking);
-  tracked.sequence.set_sample_rate(
-      static_cast<float>(session.frames_per_second.value_or(30.0)));
-  r.quality = tracked.quality;
-  r.tracking_seconds = step.Seconds();
-
-  // 5. Outputs.
-  WriteMesh(out.File("reference.ply"), reference);
-  WriteMesh(out.File("sequence.ply"), tracked.sequence.FrameMesh(0));
-  WriteSequencePc2(out.File("sequence.pc2"), tracked.sequence, r.first_frame);
-  const int overlay_camera = options.overlay_camera >= 0 ? options.overlay_camera : r.cameras / 2;
-  WritePng(out.File("overlay.png"),
-           OverlayPicture(rig.cameras[overlay_camera], reference_images[overlay_camera],
-                          last_images[overlay_camera], tracked.sequence, r.first_frame));
-  r.total_seconds = total.Seconds();
-  r.cpu_seconds = ProcessCpuSeconds(/*include_children=*/true) - cpu_start;
-  WriteTextAtomically(out.File("reconstruct.json"), ResultJson(r, session).dump(2) + "\n");
-  out.Commit();
   return r;
 }
 

@@ -13,6 +13,7 @@
 #include "core/landmarks_file.h"
 #include "core/log.h"
 #include "core/mesh_io.h"
+#include "core/output_folder.h"
 #include "select/motion.h"
 #include "select/selection_picture.h"
 
@@ -236,12 +237,7 @@ json SelectionJson(const SelectJob& job, const SelectResult& r, const PositionsD
 }
 
 void WriteJson(const std::string& path, const json& doc) {
-  WriteAtomically(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp);
-    out << doc.dump(1) << "\n";
-    out.close();
-    if (!out) throw IoError("cannot write " + path);
-  });
+  WriteTextAtomically(path, doc.dump(1) + "\n");
 }
 
 std::vector<float> ToVector(const Eigen::VectorXf& x) {
@@ -250,15 +246,29 @@ std::vector<float> ToVector(const Eigen::VectorXf& x) {
 
 }  // namespace
 
-SelectResult RunSelectJob(const SelectJob& job) {
+SelectResult RunSelectJob(const SelectJob& job_in) {
+  // The output folder is checked before the work and written as a whole (core/output_folder.h).
+  const OutputFolderOptions out_options{"select",
+                                        job_in.force,
+                                        {job_in.sequence, job_in.cache, job_in.landmarks},
+                                        false,
+                                        job_in.out_flag};
+  CheckOutputFolder(job_in.out_dir, out_options);
   Stopwatch read_watch;
-  const MeshSequence sequence = LoadJobSequence(job);
-  SelectResult r = ComputeOn(job, sequence, read_watch.Seconds());
+  const MeshSequence sequence = LoadJobSequence(job_in);
+  SelectResult r = ComputeOn(job_in, sequence, read_watch.Seconds());
   Stopwatch watch;
-  // Everything is computed: now write, each file atomically.
-  std::error_code ec;
-  std::filesystem::create_directories(job.out_dir, ec);
-  if (ec) throw IoError("cannot create " + job.out_dir + ": " + ec.message());
+  // Everything is computed: now write into the staging folder.
+  {
+    const std::filesystem::path parent =
+        std::filesystem::absolute(job_in.out_dir).lexically_normal().parent_path();
+    std::error_code ec;
+    std::filesystem::create_directories(parent, ec);
+    if (ec) throw IoError("cannot create " + parent.string() + ": " + ec.message());
+  }
+  StagingFolder staging(job_in.out_dir, out_options);
+  SelectJob job = job_in;
+  job.out_dir = staging.dir();
   const Mesh mesh = sequence.FrameMesh(0);
   const PositionsD frame0 = sequence.Frame(0).cast<double>();
 
@@ -339,6 +349,7 @@ SelectResult RunSelectJob(const SelectJob& job) {
                          {"write", r.seconds_write}};
   report["segments"] = SelectionJson(job, r, frame0)["segments"];
   WriteJson(job.out_dir + "/report.json", report);
+  staging.Commit();
   return r;
 }
 

@@ -42,6 +42,10 @@ struct SelectJob {
   std::string population;
   FrameRange frames;
   std::string out_dir;
+  // Write into an existing out_dir that holds other files, beside them (core/output_folder.h).
+  bool force = false;
+  // The flag that named out_dir, for messages ("--out"; "" for a session's select/).
+  std::string out_flag = "--out";
   SelectionOptions selection;
   SequenceAnalysisOptions analysis;
   RangeOfMotionOptions range_of_motion;
@@ -85,8 +89,9 @@ struct SelectResult {
 
 // Runs the stage without writing anything (for tests and for callers that write elsewhere).
 SelectResult ComputeSelection(const SelectJob& job);
-// Runs the stage and writes its outputs into job.out_dir (created when missing). Nothing is
-// written unless the computation succeeded; each file is written atomically.
+// Runs the stage and writes its outputs into job.out_dir as a whole (core/output_folder.h: a
+// folder facecap select did not write is refused unless job.force; the inputs may not lie in
+// it). Nothing is written unless the computation succeeded; a failure leaves out_dir as it was.
 SelectResult RunSelectJob(const SelectJob& job);
 
 }  // namespace facecap

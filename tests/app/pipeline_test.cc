@@ -5,7 +5,10 @@
 // process left) resumes with that stage without redoing the finished ones.
 #include "app/pipeline.h"
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sys/file.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -14,6 +17,7 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "core/output_folder.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {
@@ -44,7 +48,7 @@ std::vector<PipelineStage> Table(Fake* fake) {
     s.run = [fake, in, n](const PipelineContext& c) {
       std::ifstream f(c.session + "/" + in);
       std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-      StagingFolder out(c.session + "/" + n);
+      StagingFolder out(c.session + "/" + n, OutputFolderOptions{n, false, {}, false, ""});
       std::ofstream(out.File("out.txt")) << text << n;
       if (fake->fail == n) {
         fake->fail.clear();
@@ -210,22 +214,35 @@ TEST_F(PipelineTest, AKilledRunsLeftoversAreRemovedAndItsStageRunsAgain) {
 }
 
 TEST_F(PipelineTest, ASecondRunOnTheSameSessionIsRefused) {
+  // Another process holds the session's lock (its own open file description, as a second
+  // facecap would): the run is refused before any stage, naming the holder.
+  const std::string lock_path = dir.File(".facecap-run.lock");
+  const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(::flock(fd, LOCK_EX | LOCK_NB), 0);
+  const std::string holder = "facecap select (pid 4242)\n";
+  ASSERT_EQ(::write(fd, holder.data(), holder.size()), static_cast<ssize_t>(holder.size()));
+  try {
+    RunTable(Table(&fake), dir.path());
+    ADD_FAILURE() << "a second run on a locked session was not refused";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("facecap select (pid 4242) is writing to it"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_FALSE(fs::exists(dir.File("a")));
+  ::close(fd);
+  // Released: the same run goes ahead, and a stage that runs a nested pipeline in this process
+  // (facecap run calling a stage that takes the lock again) is not refused by itself.
   auto table = Table(&fake);
-  std::string nested_error;
+  bool nested_ran = false;
   table[0].run = [&](const PipelineContext& c) {
-    try {
-      RunPipeline(Table(&fake), c, {});
-    } catch (const InvalidInput& e) {
-      nested_error = e.what();
-    }
-    StagingFolder out(c.session + "/a");
-    std::ofstream(out.File("out.txt")) << "a";
-    out.Commit();
+    RunPipeline(Table(&fake), c, {});
+    nested_ran = true;
     return std::string();
   };
-  RunTable(table, dir.path());
-  EXPECT_NE(nested_error.find("another facecap run is working on"), std::string::npos)
-      << nested_error;
+  EXPECT_NO_THROW(RunTable(table, dir.path()));
+  EXPECT_TRUE(nested_ran);
 }
 
 TEST(Fingerprint, CoversContentOptionsAndFolders) {

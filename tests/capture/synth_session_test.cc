@@ -22,6 +22,7 @@
 #include "core/landmarks_file.h"
 #include "core/mesh_io.h"
 #include "core/sequence.h"
+#include "tests/support/session_text.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {
@@ -283,10 +284,35 @@ TEST(SynthSessionRefusalTest, ExistingFoldersAndBadOptionsLeaveNothingBehind) {
   for (const auto& e : fs::directory_iterator(dir.path())) entries += (void(e), 1);
   EXPECT_EQ(entries, 1);  // only the user's folder
 
-  // --overwrite replaces the folder once the new session is complete.
-  RunSynthSession(SmallOptions(), session, /*overwrite=*/true);
-  EXPECT_FALSE(fs::exists(session + "/keep.txt"));
-  EXPECT_TRUE(fs::exists(session + "/session.yaml"));
+  // --overwrite never replaces a folder synth did not make (issue 16: it deleted it).
+  try {
+    RunSynthSession(SmallOptions(), session, /*overwrite=*/true);
+    FAIL() << "--overwrite replaced a folder synth did not write";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("keep.txt"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(testing::ReadText(session + "/keep.txt"), "user data\n");
+  entries = 0;
+  for (const auto& e : fs::directory_iterator(dir.path())) entries += (void(e), 1);
+  EXPECT_EQ(entries, 1);
+
+  // A session synth made is replaced, with what facecap's stages wrote into it; a file a user
+  // added to it keeps it from being replaced.
+  const std::string made = dir.File("made");
+  RunSynthSession(SmallOptions(), made);
+  fs::create_directories(made + "/capture");
+  {
+    std::ofstream marker(made + "/capture/.facecap-output");
+    marker << "{\"written_by\": \"facecap capture\", \"files\": [\"rig.yaml\"], \"folders\": []}\n";
+    std::ofstream(made + "/capture/rig.yaml") << "x\n";
+  }
+  std::ofstream(made + "/notes.txt") << "mine\n";
+  EXPECT_THROW(RunSynthSession(SmallOptions(), made, /*overwrite=*/true), InvalidInput);
+  EXPECT_TRUE(fs::exists(made + "/notes.txt"));
+  fs::remove(made + "/notes.txt");
+  RunSynthSession(SmallOptions(), made, /*overwrite=*/true);
+  EXPECT_TRUE(fs::exists(made + "/session.yaml"));
+  EXPECT_FALSE(fs::exists(made + "/capture"));
 }
 
 TEST(SynthStartOffsetsTest, OffsetsAreWithinTheRangeStartAtZeroAndDifferPerTake) {

@@ -420,8 +420,8 @@ TEST(MeshIo, FailedWriterLeavesNoFileAndNoTemporaryFile) {
   fs::create_directory(next);
   EXPECT_THROW(WriteMesh(path, TestMesh()), IoError);
   EXPECT_FALSE(fs::exists(path));
-  EXPECT_TRUE(FolderEntries(dir.path()).empty())
-      << "left behind: " << *FolderEntries(dir.path()).begin();
+  // Nothing of the writer's is left, and the folder in its way (not facecap's) is still there.
+  EXPECT_EQ(FolderEntries(dir.path()), std::set<std::string>{fs::path(next).filename().string()});
 }
 
 }  // namespace
