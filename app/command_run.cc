@@ -33,15 +33,15 @@ int RunRunCommand(int argc, char** argv) {
   if (const int code = ParseCommand(app, argc, argv); code >= 0) return code;
   ApplyLogFlags(quiet, verbose);
 
-  // Everything is read and checked before any work.
+  // No other command may work on the session meanwhile (core/session_lock.h); then everything
+  // is read and checked before any work.
+  const SessionLock lock(SessionFolderArg(session), SessionAccess::kWrite, "run");
   const RunSession run = OpenRunSession(session);
   // Every stage reads SESSION/session.yaml (landmarks and evaluate take the folder).
   if (std::filesystem::path(run.config_path).filename() != "session.yaml") {
     throw InvalidInput(run.config_path + ": facecap run works on a session folder, whose config "
                        "is its session.yaml: copy this file to " + run.folder + "/session.yaml");
   }
-  // The lock first: run.log and the resolved session.yaml are writes into the session too.
-  const SessionLock lock(run.folder, SessionAccess::kWrite, "run");
   const std::vector<PipelineStage> stages = FacecapStages();
   SetLogFile(run.folder + "/run.log");
   std::string command = "facecap run";

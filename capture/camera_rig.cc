@@ -219,6 +219,26 @@ void WriteRigYaml(const std::string& path, const CameraRig& rig) {
   WriteTextAtomically(path, text);
 }
 
+namespace {
+
+// OpenCV's FileStorage keeps a key given twice in one map (the reader then sees one of them):
+// refused, as facecap refuses it in session.yaml.
+void CheckNoDuplicateKeys(const cv::FileNode& node, const std::string& path) {
+  if (node.isMap()) {
+    std::set<std::string> seen;
+    for (const std::string& key : node.keys()) {
+      if (!seen.insert(key).second) {
+        throw InvalidInput(path + ": the key " + key + " appears twice in one map");
+      }
+    }
+    for (const cv::FileNode child : node) CheckNoDuplicateKeys(child, path);
+  } else if (node.isSeq()) {
+    for (const cv::FileNode child : node) CheckNoDuplicateKeys(child, path);
+  }
+}
+
+}  // namespace
+
 CameraRig ReadRigYaml(const std::string& path) {
   RequireRegularFile(path, "rig file");
   std::string text;
@@ -243,6 +263,7 @@ CameraRig ReadRigYaml(const std::string& path) {
   CameraRig rig;
   try {
     const cv::FileNode root = fs.root();
+    CheckNoDuplicateKeys(root, path);
     const cv::FileNode unit = root["length_unit"];
     if (!unit.empty() && (!unit.isString() || static_cast<std::string>(unit) != "mm")) {
       throw InvalidInput(path + ": length_unit must be mm");

@@ -22,6 +22,30 @@ namespace fs = std::filesystem;
 
 std::string ErrnoMessage(int error) { return std::strerror(error); }
 
+std::string ShownPath(const std::string& path) {
+  std::string shown;
+  size_t begin = 0;
+  while (begin <= path.size()) {
+    size_t end = path.find('/', begin);
+    if (end == std::string::npos) end = path.size();
+    std::string part = path.substr(begin, end - begin);
+    const size_t tag = part.find(".facecap-tmp-");
+    if (!part.empty() && part[0] == '.' && tag != std::string::npos && tag > 1) {
+      size_t rest = tag + 13;
+      while (rest < part.size() && (std::isdigit(static_cast<unsigned char>(part[rest])) ||
+                                    part[rest] == '-')) {
+        ++rest;
+      }
+      part = part.substr(1, tag - 1) + part.substr(rest);
+    }
+    shown += part;
+    if (end == path.size()) break;
+    shown += '/';
+    begin = end + 1;
+  }
+  return shown;
+}
+
 std::string TemporaryPathFor(const std::string& path) {
   static std::atomic<int> counter{0};
   const fs::path p(path);
@@ -42,10 +66,11 @@ void RequireParentFolder(const std::string& path) {
   const std::string parent = ParentOf(path);
   struct stat st;
   if (::stat(parent.c_str(), &st) != 0) {
-    throw IoError("cannot write " + path + ": folder " + parent + " does not exist");
+    throw IoError("cannot write " + ShownPath(path) + ": folder " + ShownPath(parent) +
+                  " does not exist");
   }
   if (!S_ISDIR(st.st_mode)) {
-    throw IoError("cannot write " + path + ": " + parent + " is not a folder");
+    throw IoError("cannot write " + ShownPath(path) + ": " + ShownPath(parent) + " is not a folder");
   }
 }
 
@@ -76,12 +101,12 @@ int SyncAndClose(int fd) {
 
 void SyncFolder(const std::string& folder) {
   const int fd = ::open(folder.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd < 0) throw IoError("cannot open folder " + folder + ": " + ErrnoMessage(errno));
+  if (fd < 0) throw IoError("cannot open folder " + ShownPath(folder) + ": " + ErrnoMessage(errno));
   // Some file systems refuse fsync on a folder (EINVAL); the rename is then as durable as it gets.
   if (::fsync(fd) != 0 && errno != EINVAL && errno != EROFS) {
     const int error = errno;
     ::close(fd);
-    throw IoError("cannot sync folder " + folder + ": " + ErrnoMessage(error));
+    throw IoError("cannot sync folder " + ShownPath(folder) + ": " + ErrnoMessage(error));
   }
   ::close(fd);
 }
@@ -141,7 +166,7 @@ AtomicFile::AtomicFile(std::string path) : path_(std::move(path)) {
   RequireParentFolder(path_);
   tmp_ = TemporaryPathFor(path_);
   const int fd = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
-  if (fd < 0) throw IoError("cannot write " + path_ + ": " + ErrnoMessage(errno));
+  if (fd < 0) throw IoError("cannot write " + ShownPath(path_) + ": " + ErrnoMessage(errno));
   buffer_ = std::make_unique<Buffer>(fd);
   stream_ = std::make_unique<std::ostream>(buffer_.get());
 }
@@ -171,13 +196,13 @@ void AtomicFile::Commit() {
   if (error != 0) {
     ::unlink(tmp_.c_str());
     committed_ = true;  // nothing left to clean up
-    throw IoError("cannot write " + path_ + ": " + ErrnoMessage(error));
+    throw IoError("cannot write " + ShownPath(path_) + ": " + ErrnoMessage(error));
   }
   if (::rename(tmp_.c_str(), path_.c_str()) != 0) {
     const int rename_error = errno;
     ::unlink(tmp_.c_str());
     committed_ = true;
-    throw IoError("cannot write " + path_ + ": " + ErrnoMessage(rename_error));
+    throw IoError("cannot write " + ShownPath(path_) + ": " + ErrnoMessage(rename_error));
   }
   committed_ = true;
   SyncFolder(ParentOf(path_));
@@ -199,21 +224,22 @@ void WriteAtomicallyViaPath(const std::string& path,
                             const std::function<void(const std::string&)>& write) {
   RequireParentFolder(path);
   const std::string tmp = TemporaryPathFor(path);
+  const std::string shown = ShownPath(path);
   try {
     write(tmp);
     struct stat st;
     if (::lstat(tmp.c_str(), &st) != 0) {
-      throw IoError("cannot write " + path + ": the writer left no file (" + ErrnoMessage(errno) +
+      throw IoError("cannot write " + shown + ": the writer left no file (" + ErrnoMessage(errno) +
                     ")");
     }
-    if (!S_ISREG(st.st_mode)) throw IoError("cannot write " + path + ": the writer left no file");
+    if (!S_ISREG(st.st_mode)) throw IoError("cannot write " + shown + ": the writer left no file");
     const int fd = ::open(tmp.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) throw IoError("cannot write " + path + ": " + ErrnoMessage(errno));
+    if (fd < 0) throw IoError("cannot write " + shown + ": " + ErrnoMessage(errno));
     if (const int error = SyncAndClose(fd); error != 0) {
-      throw IoError("cannot write " + path + ": " + ErrnoMessage(error));
+      throw IoError("cannot write " + shown + ": " + ErrnoMessage(error));
     }
     if (::rename(tmp.c_str(), path.c_str()) != 0) {
-      throw IoError("cannot write " + path + ": " + ErrnoMessage(errno));
+      throw IoError("cannot write " + shown + ": " + ErrnoMessage(errno));
     }
   } catch (...) {
     ::unlink(tmp.c_str());

@@ -82,4 +82,9 @@ void RequireFolder(const std::string& path, const std::string& what);
 // The OS's message for errno `error` ("No space left on device").
 std::string ErrnoMessage(int error);
 
+// `path` as a user knows it: every temporary name in it (a staging folder
+// ".select.facecap-tmp-12-0", a file ".mesh.facecap-tmp-12-3.ply") shown as the name it will
+// take ("select", "mesh.ply"). For messages.
+std::string ShownPath(const std::string& path);
+
 }  // namespace facecap

@@ -216,11 +216,13 @@ void SyncTree(const fs::path& dir) {
       SyncTree(entry);
     } else if (fs::is_regular_file(st)) {
       const int fd = ::open(entry.c_str(), O_RDONLY | O_CLOEXEC);
-      if (fd < 0) throw IoError("cannot write " + entry.string() + ": " + ErrnoMessage(errno));
+      if (fd < 0) {
+        throw IoError("cannot write " + ShownPath(entry.string()) + ": " + ErrnoMessage(errno));
+      }
       if (::fsync(fd) != 0 && errno != EINVAL && errno != EROFS) {
         const int error = errno;
         ::close(fd);
-        throw IoError("cannot write " + entry.string() + ": " + ErrnoMessage(error));
+        throw IoError("cannot write " + ShownPath(entry.string()) + ": " + ErrnoMessage(error));
       }
       ::close(fd);
     }
@@ -392,6 +394,7 @@ bool CheckOutputFolder(const std::string& path_in, const OutputFolderOptions& op
       throw IoError("cannot write " + path + ": folder " + parent.string() + " does not exist");
     }
   }
+  CheckNotAnInput(path, Canonical(p.string()), options.inputs, cmd, options.flag);
   bool beside = false;
   struct stat st;
   if (::lstat(p.c_str(), &st) == 0) {
@@ -425,7 +428,6 @@ bool CheckOutputFolder(const std::string& path_in, const OutputFolderOptions& op
       beside = true;
     }
   }
-  CheckNotAnInput(path, Canonical(p.string()), options.inputs, cmd, options.flag);
   return beside;
 }
 

@@ -7,6 +7,7 @@ add_library(facecap_test_support
   support/metrics.cc
   support/moving_crease.cc
   support/session_text.cc
+  support/small_disk.cc
   support/temp_dir.cc
 )
 target_include_directories(facecap_test_support PUBLIC ${PROJECT_SOURCE_DIR})
@@ -125,3 +126,13 @@ facecap_add_test(stage_options_test app/stage_options_test.cc
 facecap_add_test(retarget_test animate/retarget_test.cc
   LIBS facecap_retarget facecap_capture facecap_reconstruct nlohmann_json::nlohmann_json)
 add_dependencies(retarget_test facecap)
+# Issue 16: who may write where, checked writes, hardened readers, locks, child processes.
+facecap_add_test(output_folder_test core/output_folder_test.cc)
+facecap_add_test(files_test core/files_test.cc)
+# libFuzzer targets (clang only; scripts/fuzz.sh configures build-fuzz with FACECAP_FUZZ=ON).
+if(FACECAP_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+facecap_add_test(output_safety_cli_test app/output_safety_cli_test.cc
+  LIBS facecap_capture nlohmann_json::nlohmann_json)
+facecap_add_test(process_test core/process_test.cc)

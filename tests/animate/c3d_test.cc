@@ -164,5 +164,155 @@ TEST(C3d, RefusesBadInput) {
   EXPECT_THROW(ReadC3d(dir.File("t.c3d")), IoError);
 }
 
+
+// ---------------------------------------------------------------------------------------------
+// Issue 16 case 5 and 9: POINT:USED or POINT:DATA_START without data crashed (exit 139), a
+// parameter offset pointing at itself looped at 3 GB, a 1-byte POINT:USED was read as 2 bytes,
+// and frame rates 0, NaN and -30 were accepted. Files built byte by byte from the C3D user
+// guide's layout, so that each fault is exactly the one named.
+
+struct RawParameter {
+  std::string name;
+  int8_t type = 2;                // -1 char, 1 byte, 2 int16, 4 float
+  std::vector<uint8_t> dims;      // empty: a scalar
+  std::vector<uint8_t> data;
+};
+
+std::vector<uint8_t> Int16(int v) { return {uint8_t(v & 0xff), uint8_t((v >> 8) & 0xff)}; }
+std::vector<uint8_t> Float32(float f) {
+  std::vector<uint8_t> b(4);
+  std::memcpy(b.data(), &f, 4);
+  return b;
+}
+
+// A C3D file with the POINT group holding `parameters`, `points` points of float data over
+// `frames` frames at 30 fps; `self_loop` makes the first parameter's offset point at itself.
+std::vector<uint8_t> BuildC3d(const std::vector<RawParameter>& parameters, int points, int frames,
+                              bool self_loop = false) {
+  std::vector<uint8_t> file(512, 0);
+  file[0] = 2;     // parameter section in block 2
+  file[1] = 0x50;  // the C3D key
+  auto put16 = [&](size_t at, int v) {
+    file[at] = uint8_t(v & 0xff);
+    file[at + 1] = uint8_t((v >> 8) & 0xff);
+  };
+  auto putf = [&](size_t at, float f) { std::memcpy(&file[at], &f, 4); };
+  put16(2, points);
+  put16(6, 1);        // first frame
+  put16(8, frames);   // last frame
+  putf(12, -1.0f);    // scale < 0: float data
+  put16(16, 4);       // data in block 4
+  putf(20, 30.0f);
+  std::vector<uint8_t> section = {0, 0, 2, 84};  // 2 blocks, Intel
+  auto group = [&](const std::string& name, int id) {
+    section.push_back(uint8_t(name.size()));
+    section.push_back(uint8_t(-id));
+    section.insert(section.end(), name.begin(), name.end());
+    const std::vector<uint8_t> offset = Int16(3);  // offset(2) + description length(1)
+    section.insert(section.end(), offset.begin(), offset.end());
+    section.push_back(0);
+  };
+  group("POINT", 1);
+  for (size_t i = 0; i < parameters.size(); ++i) {
+    const RawParameter& p = parameters[i];
+    const size_t start = section.size();
+    section.push_back(uint8_t(p.name.size()));
+    section.push_back(1);
+    section.insert(section.end(), p.name.begin(), p.name.end());
+    const int record = 2 + 1 + 1 + int(p.dims.size()) + int(p.data.size()) + 1;
+    const bool last = i + 1 == parameters.size();
+    const int offset = self_loop && i == 0 ? -(2 + int(p.name.size())) : last ? 0 : record;
+    const std::vector<uint8_t> o = Int16(offset);
+    section.insert(section.end(), o.begin(), o.end());
+    section.push_back(uint8_t(p.type));
+    section.push_back(uint8_t(p.dims.size()));
+    section.insert(section.end(), p.dims.begin(), p.dims.end());
+    section.insert(section.end(), p.data.begin(), p.data.end());
+    section.push_back(0);
+    (void)start;
+  }
+  section.resize(1024, 0);
+  file.insert(file.end(), section.begin(), section.end());
+  for (int f = 0; f < frames; ++f) {
+    for (int i = 0; i < points; ++i) {
+      for (const float v : {float(i), float(f), 10.0f * float(i + f), 0.0f}) {
+        const std::vector<uint8_t> b = Float32(v);
+        file.insert(file.end(), b.begin(), b.end());
+      }
+    }
+  }
+  file.resize((file.size() + 511) / 512 * 512, 0);
+  return file;
+}
+
+void WriteBytes(const std::string& path, const std::vector<uint8_t>& bytes) {
+  std::ofstream out(path, std::ios::binary);
+  out.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+}
+
+std::string ReadC3dError(const std::string& path) {
+  try {
+    ReadC3d(path);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(C3dHostile, TheBuiltFileReads) {
+  TempDir dir;
+  WriteBytes(dir.File("ok.c3d"), BuildC3d({{"USED", 2, {}, Int16(3)}}, 3, 4));
+  const C3dFile c = ReadC3d(dir.File("ok.c3d"));
+  EXPECT_EQ(c.points.labels.size(), 3u);
+  EXPECT_EQ(c.points.num_frames, 4);
+  EXPECT_FLOAT_EQ(c.points.xyz[(3 * 3 + 2) * 3 + 2], 50.0f);  // frame 3, point 2, z
+}
+
+TEST(C3dHostile, ParametersWithoutDataAreErrors) {
+  TempDir dir;
+  for (const char* name : {"USED", "DATA_START"}) {
+    SCOPED_TRACE(name);
+    WriteBytes(dir.File("x.c3d"), BuildC3d({{name, 2, {0}, {}}}, 3, 4));
+    EXPECT_NE(ReadC3dError(dir.File("x.c3d")).find(std::string("POINT:") + name + " has no value"),
+              std::string::npos)
+        << ReadC3dError(dir.File("x.c3d"));
+  }
+}
+
+TEST(C3dHostile, AnOffsetPointingBackIsAnError) {
+  TempDir dir;
+  WriteBytes(dir.File("loop.c3d"), BuildC3d({{"USED", 2, {}, Int16(3)}}, 3, 4, /*self_loop=*/true));
+  EXPECT_NE(ReadC3dError(dir.File("loop.c3d")).find("points back"), std::string::npos)
+      << ReadC3dError(dir.File("loop.c3d"));
+}
+
+TEST(C3dHostile, AOneBytePointUsedIsReadAsOneByte) {
+  TempDir dir;
+  // A 2-byte read of it reads past the parameter's data into the heap (the count is then
+  // whatever byte lies there; the sanitizer build reports the over-read, scripts/sanitize.sh).
+  WriteBytes(dir.File("byte.c3d"), BuildC3d({{"USED", 1, {}, {3}}, {"X", 1, {}, {1}}}, 3, 4));
+  const C3dFile c = ReadC3d(dir.File("byte.c3d"));
+  EXPECT_EQ(c.points.labels.size(), 3u);
+}
+
+TEST(C3dHostile, FrameRatesThatAreNotPositiveAreErrors) {
+  TempDir dir;
+  for (const float rate : {0.0f, std::nanf(""), -30.0f, INFINITY}) {
+    SCOPED_TRACE(rate);
+    WriteBytes(dir.File("rate.c3d"),
+               BuildC3d({{"USED", 2, {}, Int16(3)}, {"RATE", 4, {}, Float32(rate)}}, 3, 4));
+    EXPECT_NE(ReadC3dError(dir.File("rate.c3d")).find("frame rate"), std::string::npos)
+        << ReadC3dError(dir.File("rate.c3d"));
+  }
+}
+
+TEST(C3dHostile, TooManyDimensionsAreAnError) {
+  TempDir dir;
+  WriteBytes(dir.File("dims.c3d"),
+             BuildC3d({{"USED", 2, {}, Int16(3)}, {"LABELS", -1, std::vector<uint8_t>(9, 2), {}}}, 3, 4));
+  EXPECT_NE(ReadC3dError(dir.File("dims.c3d")).find("dimensions"), std::string::npos)
+      << ReadC3dError(dir.File("dims.c3d"));
+}
+
 }  // namespace
 }  // namespace facecap

@@ -240,6 +240,19 @@ TEST(RigYamlTest, ErrorsNameTheFileCameraAndKey) {
   expect_invalid(not_rotation, {"cam01", "R"});
   // Not YAML at all.
   expect_invalid("this is : not [ a rig", {"bad.yaml"});
+  // Issue 16 case 9: nested 40 000 deep, OpenCV's YAML reader recursed until it crashed.
+  expect_invalid("%YAML:1.0\ncameras: " + std::string(40000, '[') + std::string(40000, ']') + "\n",
+                 {"bad.yaml", "nested deeper than"});
+  std::string block = "%YAML:1.0\n";
+  for (int i = 0; i < 100; ++i) block += std::string(i, ' ') + "k" + std::to_string(i) + ":\n";
+  block += std::string(100, ' ') + "x: 1\n";
+  expect_invalid(block, {"bad.yaml", "nested deeper than"});
+  std::string dashes = "%YAML:1.0\na:\n";
+  for (int i = 0; i < 200; ++i) dashes += "- ";
+  dashes += "x\n";
+  expect_invalid(dashes, {"bad.yaml", "nested deeper than"});
+  // A key given twice (OpenCV refuses it too; the message names the file).
+  expect_invalid(Replace(text, "camera_count: 4", "camera_count: 4\ncamera_count: 4"), {"bad.yaml"});
 }
 
 TEST(ArcRigTest, CamerasSitOnTheArcAndAimAtTheFace) {

@@ -218,6 +218,19 @@ TEST(SessionConfigTest, ErrorsNameTheKeyAndLine) {
             std::string::npos);
   EXPECT_NE(error(board + two + "session:\n  length_unit: cm\n").find("must be mm"),
             std::string::npos);
+  // Issue 16 case 9: 99999999999 passed and wrapped to 1215752194; a key given twice kept the
+  // last; 40 000 levels of nesting crashed yaml-cpp.
+  const std::string huge = error(board + two + "frames:\n  count: 99999999999\n");
+  EXPECT_NE(huge.find("frames.count: expected a whole number from -2147483648 to 2147483647"),
+            std::string::npos)
+      << huge;
+  const std::string twice = error(board + two + "frames:\n  count: 10\n  count: 20\n");
+  EXPECT_NE(twice.find("session.yaml:8: count: the key appears twice in one map"),
+            std::string::npos)
+      << twice;
+  const std::string deep =
+      error(board + two + "frames: " + std::string(40000, '{') + std::string(40000, '}') + "\n");
+  EXPECT_NE(deep.find("nested deeper than 32 levels"), std::string::npos) << deep;
   // A given rig needs no calibration videos; paths resolve against the session folder.
   std::ofstream(dir.File("session.yaml"))
       << "calibration:\n  rig: rig.yaml\ncameras:\n  - {name: a, video: v/a.avi}\n"

@@ -252,5 +252,50 @@ TEST(Scale, MissingOrCoincidentCornersAreInvalidInput) {
   EXPECT_THROW(MmPerUnitFromEndocanthions(set, 31.4), InvalidInput);
 }
 
+
+// Issue 16 case 9: "vertex": 4294967301 became vertex 5, 1e400 was exit 3 "internal error", a
+// position 1 m away snapped silently; duplicate keys kept the last.
+TEST(LandmarksHostile, IntegersBeyondRangeAreRefusedNotWrapped) {
+  TempDir dir;
+  for (const char* vertex : {"4294967301", "2147483648", "-1", "18446744073709551615", "1.5"}) {
+    SCOPED_TRACE(vertex);
+    ExpectBadLandmarks(dir,
+                       std::string("{\"landmarks\": [{\"name\": \"pronasale\", \"vertex\": ") +
+                           vertex + "}]}",
+                       "vertex must be a whole number from 0 to 2147483647");
+  }
+}
+
+TEST(LandmarksHostile, NumbersBeyondDoubleAreInvalidJson) {
+  TempDir dir;
+  ExpectBadLandmarks(dir, "{\"landmarks\": [{\"name\": \"p\", \"position\": [1e400, 0, 0]}]}",
+                     "not valid JSON");
+  ExpectBadLandmarks(dir, "{\"mm_per_unit\": 1e400, \"landmarks\": []}", "not valid JSON");
+}
+
+TEST(LandmarksHostile, DuplicateKeysAndDeepNestingAreRefused) {
+  TempDir dir;
+  ExpectBadLandmarks(dir,
+                     "{\"landmarks\": [{\"name\": \"p\", \"vertex\": 1, \"vertex\": 2}]}",
+                     "the key \"vertex\" appears twice");
+  ExpectBadLandmarks(dir, std::string(100000, '[') + std::string(100000, ']'),
+                     "nested deeper than 64 levels");
+}
+
+TEST(LandmarksHostile, APositionFarOffTheMeshIsRefused) {
+  LandmarkSet set;
+  set.landmarks = {{"pronasale", -1, Eigen::Vector3d(1000, 0, 0)}};  // 1 m from a 3 x 2 grid
+  try {
+    ResolveLandmarks(&set, Grid(), "grid");
+    FAIL() << "a position 1000 units off a 3 x 2 grid was snapped to vertex " << set.landmarks[0].vertex;
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("pronasale lies 997"), std::string::npos) << e.what();
+  }
+  // Within three edges of the surface it snaps.
+  set.landmarks = {{"pronasale", -1, Eigen::Vector3d(2.2, 0.9, 2.5)}};
+  ResolveLandmarks(&set, Grid(), "grid");
+  EXPECT_EQ(set.landmarks[0].vertex, 6);
+}
+
 }  // namespace
 }  // namespace facecap

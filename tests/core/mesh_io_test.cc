@@ -424,5 +424,171 @@ TEST(MeshIo, FailedWriterLeavesNoFileAndNoTemporaryFile) {
   EXPECT_EQ(FolderEntries(dir.path()), std::set<std::string>{fs::path(next).filename().string()});
 }
 
+
+// ---------------------------------------------------------------------------------------------
+// Issue 16 cases 3, 4 and 8: headers that crashed every mesh reader (exit 139), looped forever
+// or grew to gigabytes inside OpenMesh, and OBJ/PLY content that was dropped without a word.
+
+// A small valid tetrahedron's header lines and body, to corrupt one piece at a time.
+const std::string kTetraHeader =
+    "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+    "property float z\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n";
+const std::string kTetraBody =
+    "0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
+
+std::string Replace(std::string text, const std::string& from, const std::string& to) {
+  const size_t at = text.find(from);
+  if (at != std::string::npos) text.replace(at, from.size(), to);
+  return text;
+}
+
+// The message of the facecap error reading `text` as a file named `name` gives (fails the test
+// on a mesh, another exception type or a crash).
+std::string ReadError(const TempDir& dir, const std::string& name, const std::string& text) {
+  WriteText(dir.File(name), text);
+  try {
+    const Mesh mesh = ReadMesh(dir.File(name));
+    ADD_FAILURE() << name << " was read as a mesh of " << mesh.n_vertices() << " vertices";
+  } catch (const IoError& e) {
+    return e.what();
+  } catch (const InvalidInput& e) {
+    return e.what();
+  } catch (const TopologyError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(MeshIoHostile, TheValidTetrahedronReads) {
+  TempDir dir;
+  WriteText(dir.File("t.ply"), kTetraHeader + kTetraBody);
+  EXPECT_EQ(ReadMesh(dir.File("t.ply")).n_faces(), 4u);
+}
+
+TEST(MeshIoHostile, CorruptPlyHeadersAreOneErrorNamingTheLine) {
+  TempDir dir;
+  const struct {
+    const char* what;
+    std::string text;
+    const char* expected;
+  } cases[] = {
+      {"misspelt element", Replace(kTetraHeader, "element vertex", "elemenX vertex") + kTetraBody,
+       "line 3: unknown keyword 'elemenX'"},
+      {"property before element",
+       Replace(kTetraHeader, "element vertex 4\n", "property float w\nelement vertex 4\n") +
+           kTetraBody,
+       "line 3: a property before any element"},
+      {"NaN version", Replace(kTetraHeader, "ascii 1.0", "binary_little_endian NaN") + kTetraBody,
+       "line 2: PLY version 'NaN'"},
+      {"count abc", Replace(kTetraHeader, "vertex 4", "vertex abc") + kTetraBody,
+       "line 3: element vertex has the count 'abc'"},
+      {"empty count", Replace(kTetraHeader, "vertex 4", "vertex") + kTetraBody,
+       "line 3: expected 'element NAME COUNT'"},
+      {"count 2^32", Replace(kTetraHeader, "vertex 4", "vertex 4294967296") + kTetraBody,
+       "element vertex has the count '4294967296'"},
+      {"huge count", Replace(kTetraHeader, "vertex 4", "vertex 2000000000") + kTetraBody,
+       "truncated PLY: the header announces 2000000000 vertex"},
+      {"unknown type", Replace(kTetraHeader, "float x", "flaot x") + kTetraBody,
+       "unknown type 'flaot'"},
+      {"float list count", Replace(kTetraHeader, "list uchar int", "list float int") + kTetraBody,
+       "list count type 'float'"},
+      {"no end_header", Replace(kTetraHeader, "end_header\n", ""), "no end_header line"},
+      {"no z", Replace(kTetraHeader, "property float z\n", "") + kTetraBody,
+       "the vertices have no z coordinate"},
+      {"format missing", Replace(kTetraHeader, "format ascii 1.0\n", "") + kTetraBody,
+       "before the format line"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.what);
+    const std::string message = ReadError(dir, "bad.ply", c.text);
+    EXPECT_NE(message.find(c.expected), std::string::npos) << message;
+    EXPECT_NE(message.find(dir.File("bad.ply")), std::string::npos) << message;
+  }
+}
+
+TEST(MeshIoHostile, BinaryHeadersThatAnnounceMoreThanTheFileHolds) {
+  TempDir dir;
+  WriteMesh(dir.File("full.ply"), TestMesh());
+  const std::string bytes = ReadBytes(dir.File("full.ply"));
+  for (const char* count : {"1073741824", "2147483647"}) {
+    SCOPED_TRACE(count);
+    const std::string message =
+        ReadError(dir, "big.ply", Replace(bytes, "element vertex 162", std::string("element vertex ") + count));
+    EXPECT_NE(message.find("truncated PLY"), std::string::npos) << message;
+  }
+  // A face list of 255 corners in a file that ends there.
+  const size_t body = bytes.find("end_header\n") + 11;
+  std::string face_list = bytes.substr(0, body + 162 * 12);
+  face_list.push_back(static_cast<char>(255));
+  const std::string message = ReadError(dir, "list.ply", face_list);
+  EXPECT_FALSE(message.empty());
+}
+
+TEST(MeshIoHostile, BadFacesAreRefusedNotDropped) {
+  TempDir dir;
+  const struct {
+    const char* what;
+    const char* face;
+    const char* expected;
+  } cases[] = {
+      {"two corners", "2 0 1", "face 0 has 2 corners"},
+      {"negative index", "3 0 -1 2", "face 0 uses vertex -1"},
+      {"out of range", "3 0 1 4", "face 0 uses vertex 4, outside the 4 vertices"},
+      {"INT_MAX", "3 0 1 2147483647", "face 0 uses vertex 2147483647"},
+      {"repeated corner", "3 0 1 1", "face 0 uses vertex 1 twice"},
+      {"a fraction", "3 0 1.5 2", "is not a int"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.what);
+    const std::string message =
+        ReadError(dir, "bad.ply", kTetraHeader + Replace(kTetraBody, "3 0 2 1", c.face));
+    EXPECT_NE(message.find(c.expected), std::string::npos) << message;
+  }
+  // A vertex coordinate that is not a number, in ASCII and in binary.
+  const std::string nan_message =
+      ReadError(dir, "nan.ply", kTetraHeader + Replace(kTetraBody, "1 0 0", "1 nan 0"));
+  EXPECT_NE(nan_message.find("vertex 1, property y: 'nan' is not a finite number"),
+            std::string::npos)
+      << nan_message;
+  Mesh mesh = TestMesh();
+  mesh.set_point(Mesh::VertexHandle(5), Eigen::Vector3d(1, std::nan(""), 2));
+  WriteMesh(dir.File("nan-binary.ply"), mesh);
+  const std::string binary_message =
+      ReadError(dir, "nan-binary2.ply", ReadBytes(dir.File("nan-binary.ply")));
+  EXPECT_NE(binary_message.find("vertex 5 has a non-finite coordinate"), std::string::npos)
+      << binary_message;
+}
+
+TEST(MeshIoHostile, BadObjLinesAreRefusedWithTheirLineNumber) {
+  TempDir dir;
+  const std::string good = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
+  WriteText(dir.File("good.obj"), good);
+  EXPECT_EQ(ReadMesh(dir.File("good.obj")).n_faces(), 4u);
+  const struct {
+    const char* what;
+    std::string text;
+    const char* expected;
+  } cases[] = {
+      {"nan vertex", Replace(good, "v 1 0 0", "v nan 0.0 0.0"), ":2: vertex 2 has the coordinate 'nan'"},
+      {"inf vertex", Replace(good, "v 1 0 0", "v 1 inf 0"), ":2: vertex 2 has the coordinate 'inf'"},
+      {"short vertex", Replace(good, "v 1 0 0", "v 1 0"), ":2: 'v' with 2 numbers"},
+      {"negative index", Replace(good, "f 1 3 2", "f -1 3 2"), ":5: the face corner '-1' uses a relative"},
+      {"out of range", Replace(good, "f 1 3 2", "f 1 3 9"), ":5: face 0 uses vertex 9; the file has 4"},
+      {"INT_MAX", Replace(good, "f 1 3 2", "f 1 3 2147483647"), "uses vertex 2147483647"},
+      {"too large", Replace(good, "f 1 3 2", "f 1 3 99999999999"), "has the index 99999999999"},
+      {"two corners", Replace(good, "f 1 3 2", "f 1 3"), ":5: a face with 2 corners"},
+      {"zero index", Replace(good, "f 1 3 2", "f 0 3 2"), "indices start at 1"},
+      {"repeated", Replace(good, "f 1 3 2", "f 1 3 3"), "uses a vertex twice"},
+      {"garbage", Replace(good, "f 1 3 2", "f 1 x 2"), "is not made of whole numbers"},
+      {"unknown statement", good + "bogus 1 2 3\n", ":9: unknown statement 'bogus'"},
+      {"texture index", Replace(good, "f 1 3 2", "f 1/5 3 2"), "uses texture coordinate 5"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.what);
+    const std::string message = ReadError(dir, "bad.obj", c.text);
+    EXPECT_NE(message.find(c.expected), std::string::npos) << message;
+  }
+}
+
 }  // namespace
 }  // namespace facecap

@@ -23,4 +23,8 @@ class TempDir {
 // fills `output` with stdout and stderr combined.
 int RunFacecap(const std::string& arguments, std::string* output);
 
+// The same after a shell prefix ("trap '' XFSZ; ulimit -f 100; ", "cd X && ").
+int RunFacecapAfter(const std::string& shell_prefix, const std::string& arguments,
+                    std::string* output);
+
 }  // namespace facecap::testing
