@@ -26,8 +26,25 @@ if(FACECAP_WERROR)
   target_compile_options(facecap_warnings INTERFACE -Werror)
 endif()
 if(FACECAP_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address,undefined)
+  # Every UBSan finding is fatal (the default only prints and goes on): scripts/sanitize.sh.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
+endif()
+
+# Reference BLAS and LAPACK for every facecap binary, whatever the machine's alternatives say.
+# Debian prefers ATLAS once colmap or libceres3 pull it in, and with ATLAS cv::calibrateCamera
+# (LAPACK SVDs inside OpenCV) gives results that depend on the 32-byte alignment of its heap
+# buffers: capture/rig.yaml changed in its last digits from run to run (issue 16). An RPATH
+# (DT_RPATH, which unlike DT_RUNPATH also serves the libraries' own dependencies) puts Debian's
+# reference libblas3 / liblapack3 first for facecap's processes only; the machine stays as it is.
+option(FACECAP_REFERENCE_LAPACK "Run facecap's binaries with the reference BLAS/LAPACK" ON)
+set(FACECAP_LAPACK_DIR /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/lapack)
+set(FACECAP_BLAS_DIR /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/blas)
+if(FACECAP_REFERENCE_LAPACK AND EXISTS ${FACECAP_LAPACK_DIR}/liblapack.so.3
+   AND EXISTS ${FACECAP_BLAS_DIR}/libblas.so.3)
+  add_link_options("LINKER:--disable-new-dtags"
+                   "LINKER:-rpath,${FACECAP_LAPACK_DIR}:${FACECAP_BLAS_DIR}")
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -16,6 +16,7 @@
 #include "animate/feature_points_file.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "core/json_file.h"
 #include "core/log.h"
 #include "core/mesh_io.h"
 #include "core/output_folder.h"
@@ -41,10 +42,7 @@ void AnimateStageOptions::Check() const {
 void AnimateJob::Check() const {
   options.Check();
   if (session.empty()) throw InvalidInput("animate: no session folder");
-  std::error_code ec;
-  if (!fs::is_directory(session, ec)) {
-    throw IoError("session folder " + session + " does not exist");
-  }
+  RequireFolder(session, "session folder");
   if (!trajectories.empty() && !sequence.empty()) {
     throw InvalidInput("animate: give --trajectories or --sequence, not both");
   }
@@ -407,7 +405,7 @@ AnimateResult RunAnimate(const AnimateJob& job) {
                   {"write", r.seconds_write},       {"total", r.seconds_total}};
   j["files"] = json::array();
   for (const auto& [name, bytes] : r.files) j["files"].push_back({{"name", name}, {"bytes", bytes}});
-  WriteTextAtomically(staging.File("animate.json"), j.dump(1) + "\n");
+  WriteJsonWithTimings(staging.File("animate.json"), j, 1);
   staging.Commit();
   return r;
 }

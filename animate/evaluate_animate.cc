@@ -18,6 +18,7 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "core/image.h"
+#include "core/json_file.h"
 #include "core/landmarks_file.h"
 #include "core/log.h"
 #include "core/mesh_io.h"
@@ -713,7 +714,7 @@ AnimateEvaluation RunAnimateEvaluation(const std::string& session,
   CheckOutputFolder(out, out_options);  // before the work
   AnimateEvaluation e = EvaluateAnimate(session, options);
   StagingFolder staging(out, out_options);
-  WriteTextAtomically(staging.File("evaluation.json"), EvaluationJson(e).dump(1) + "\n");
+  WriteJsonWithTimings(staging.File("evaluation.json"), EvaluationJson(e), 1);
   WritePng(staging.File("error_vs_n.png"), Plot(e));
   staging.Commit();
   return e;

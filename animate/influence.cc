@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <numeric>
 #include <queue>
@@ -379,6 +380,26 @@ InfluenceWeights ReadInfluenceWeights(const std::string& path) {
   if (w.num_vertices < 1 || w.k < 1 || w.k > 64 || n < 1 || n > w.num_vertices) {
     throw InvalidInput(path + ": bad sizes (vertices " + std::to_string(w.num_vertices) +
                        ", k " + std::to_string(w.k) + ", points " + std::to_string(n) + ")");
+  }
+  // The sizes against the file's length before anything is allocated (a damaged header must
+  // not ask for gigabytes).
+  {
+    const uint64_t V = static_cast<uint64_t>(w.num_vertices), K = static_cast<uint64_t>(w.k),
+                   N = static_cast<uint64_t>(n);
+    const uint64_t expected = 8 + 12 + N * 4 + N * 4 + N * 12 + V * 12 + V * K * 4 + V * K * 36;
+    std::error_code ec;
+    const uint64_t actual = std::filesystem::file_size(path, ec);
+    if (!ec && actual < expected) {
+      throw IoError(path + " is truncated: " + std::to_string(actual) + " bytes, its header (" +
+                    std::to_string(V) + " vertices, k " + std::to_string(K) + ", " +
+                    std::to_string(N) + " points) needs " + std::to_string(expected));
+    }
+    if (ec || actual != expected) {
+      throw InvalidInput(path + ": " + std::to_string(actual) + " bytes, its header (" +
+                         std::to_string(V) + " vertices, k " + std::to_string(K) + ", " +
+                         std::to_string(N) + " points) needs " + std::to_string(expected) +
+                         " (truncated or not a weights file)");
+    }
   }
   std::vector<int32_t> fv(n);
   Get(in, fv.data(), fv.size(), path);

@@ -17,6 +17,7 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "core/geometry.h"
+#include "core/json_file.h"
 #include "core/log.h"
 #include "core/mesh_io.h"
 #include "core/output_folder.h"
@@ -920,7 +921,7 @@ RetargetResult RunRetarget(const RetargetJob& job) {
                     {"transfer", result.seconds_transfer},
                     {"dense", result.seconds_dense},
                     {"total", result.seconds_total}};
-    WriteTextAtomically(out.File("retarget.json"), j.dump(1) + "\n");
+    WriteJsonWithTimings(out.File("retarget.json"), j, 1);
   }
   out.Commit();
   return result;

@@ -73,6 +73,8 @@ std::string UtcNow() {
 struct Stored {
   bool present = false;
   std::string fingerprint, listing, options, finished;
+  bool has_outputs = false;
+  std::string outputs;  // the listing of the stage's own output folder when it finished
 };
 
 Stored ReadStored(const std::string& folder) {
@@ -86,6 +88,8 @@ Stored ReadStored(const std::string& folder) {
     s.listing = j.value("inputs", "");
     s.options = j.value("options", "");
     s.finished = j.value("finished", "");
+    s.has_outputs = j.contains("outputs");
+    s.outputs = j.value("outputs", "");
     s.present = !s.fingerprint.empty();
   } catch (const std::exception&) {
     s.present = false;  // unreadable: as if absent, the stage runs again
@@ -93,10 +97,8 @@ Stored ReadStored(const std::string& folder) {
   return s;
 }
 
-// What differs between two input listings, for the "why it runs" line.
-std::string DescribeChange(const Stored& stored, const std::string& listing,
-                           const std::string& options) {
-  if (stored.options != options) return "options changed";
+// What differs between two listings ("a changed (and 2 more)"), or "" when nothing does.
+std::string ListingChange(const std::string& stored_listing, const std::string& listing) {
   auto parse = [](const std::string& text) {
     std::map<std::string, std::string> m;
     std::istringstream in(text);
@@ -106,7 +108,7 @@ std::string DescribeChange(const Stored& stored, const std::string& listing,
     }
     return m;
   };
-  const auto before = parse(stored.listing), now = parse(listing);
+  const auto before = parse(stored_listing), now = parse(listing);
   std::vector<std::string> changed;
   for (const auto& [path, stamp] : now) {
     const auto it = before.find(path);
@@ -116,10 +118,32 @@ std::string DescribeChange(const Stored& stored, const std::string& listing,
   for (const auto& [path, stamp] : before) {
     if (!now.count(path)) changed.push_back(path + " is gone");
   }
-  if (changed.empty()) return "inputs changed";
+  if (changed.empty()) return "";
   std::string text = changed[0];
   if (changed.size() > 1) text += " (and " + std::to_string(changed.size() - 1) + " more)";
   return text;
+}
+
+// The listing of a stage's output folder (every file but its fingerprint).
+std::string OutputListing(const std::string& session, const std::string& folder) {
+  std::string listing;
+  ComputeFingerprint(session, {folder}, "", &listing);
+  return listing;
+}
+
+// What differs since the stage last finished, for the "why it runs" line: its options, an
+// input, or its own output (damaged or edited since: issue 16, a corrupt sequence.ply was never
+// rewritten because the fingerprint covered only reconstruct's inputs).
+std::string DescribeChange(const Stored& stored, const std::string& listing,
+                           const std::string& options, const std::string& outputs) {
+  if (stored.options != options) return "options changed";
+  const std::string inputs = ListingChange(stored.listing, listing);
+  if (!inputs.empty()) return inputs;
+  if (stored.has_outputs) {
+    const std::string own = ListingChange(stored.outputs, outputs);
+    if (!own.empty()) return "its output changed since it was written: " + own;
+  }
+  return "inputs changed";
 }
 
 const char* StatusWord(StageOutcome::Status s) {
@@ -229,7 +253,9 @@ PipelineReport RunPipeline(const std::vector<PipelineStage>& stages,
     outcome.fingerprint = fingerprint;
     const Stored stored = ReadStored(folder);
     const bool output_present = fs::is_directory(folder);
-    const bool up_to_date = output_present && stored.present && stored.fingerprint == fingerprint;
+    const std::string outputs = output_present ? OutputListing(context.session, folder) : "";
+    const bool up_to_date = output_present && stored.present && stored.fingerprint == fingerprint &&
+                            (!stored.has_outputs || stored.outputs == outputs);
 
     const bool requested = only >= 0 ? i == only : from < 0 || i >= from;
     if (!requested) {
@@ -247,9 +273,10 @@ PipelineReport RunPipeline(const std::vector<PipelineStage>& stages,
                            (only >= 0 ? "--only" : "--from") + " first");
       }
       if (!up_to_date) {
-        LogWarning(stage.name + "'s output is out of date (" +
-                   (stored.present ? DescribeChange(stored, listing, opts) : "no fingerprint") +
-                   "); not rerun, as " + (only >= 0 ? "--only" : "--from") + " asks");
+        LogWarning(
+            stage.name + "'s output is out of date (" +
+            (stored.present ? DescribeChange(stored, listing, opts, outputs) : "no fingerprint") +
+            "); not rerun, as " + (only >= 0 ? "--only" : "--from") + " asks");
       }
       outcome.status = StageOutcome::Status::kNotRequested;
       outcome.reason = up_to_date ? "kept" : "kept, out of date";
@@ -266,11 +293,10 @@ PipelineReport RunPipeline(const std::vector<PipelineStage>& stages,
       report.stages.push_back(outcome);
       continue;
     }
-    outcome.reason = forced                        ? std::string("forced by ") +
-                                                         (only >= 0 ? "--only" : "--from")
-                     : !output_present             ? "no output yet"
-                     : !stored.present             ? "no fingerprint (an earlier run did not finish it)"
-                                                   : DescribeChange(stored, listing, opts);
+    outcome.reason = forced ? std::string("forced by ") + (only >= 0 ? "--only" : "--from")
+                     : !output_present ? "no output yet"
+                     : !stored.present ? "no fingerprint (an earlier run did not finish it)"
+                                       : DescribeChange(stored, listing, opts, outputs);
     LogInfo(tag + "running (" + outcome.reason + ")");
     const Stopwatch watch;
     const std::string summary = stage.run(context);
@@ -291,7 +317,8 @@ PipelineReport RunPipeline(const std::vector<PipelineStage>& stages,
                         {"finished", UtcNow()},
                         {"seconds", outcome.seconds},
                         {"options", opts},
-                        {"inputs", listing}};
+                        {"inputs", listing},
+                        {"outputs", OutputListing(context.session, folder)}};
     WriteTextAtomically(folder + "/" + kFingerprintFile, j.dump(2) + "\n");
     LogInfo(tag + "done in " + FormatFixed(outcome.seconds, 1) + " s");
     report.stages.push_back(outcome);

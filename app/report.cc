@@ -20,6 +20,7 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "core/image.h"
+#include "core/json_file.h"
 #include "core/log.h"
 #include "core/output_folder.h"
 
@@ -39,12 +40,20 @@ bool Exists(const std::string& p) {
   return fs::is_regular_file(p, ec);
 }
 
+// A stage's JSON with its timings (core/json_file.h: X.timings.json) merged back in.
 std::optional<json> ReadJson(const std::string& path) {
   if (!Exists(path)) return std::nullopt;
   try {
     std::ifstream in(path);
     json j;
     in >> j;
+    const std::string timings = TimingsPathFor(path);
+    if (Exists(timings)) {
+      std::ifstream t(timings);
+      json tj;
+      t >> tj;
+      MergeTimings(&j, tj);
+    }
     return j;
   } catch (const std::exception& e) {
     LogWarning("report: cannot read " + path + ": " + e.what());

@@ -19,6 +19,7 @@
 #include <opencv2/imgproc.hpp>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 
 #include "core/error.h"
 #include "core/log.h"
@@ -225,12 +226,29 @@ int Adjust(const std::vector<Observation>& observations,
   problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
   ceres::HuberLoss loss(options.robust_loss_px);
+  // Ceres orders the blocks of an ordering group by address (ParameterBlockOrdering is a
+  // std::set<double*> per group), and that order is the order of the Schur elimination's sums.
+  // The map's nodes lie wherever the heap put them (which depends on what ran before, and on
+  // which threads), so the board poses are adjusted in one array in frame order instead: the
+  // same problem then gives the same digits every run.
+  std::vector<int> frames;
+  std::vector<Pose6> boards;
+  for (const auto& [frame, pose] : estimate.world_from_board) {
+    frames.push_back(frame);
+    boards.push_back(pose);
+  }
+  auto board = [&](int frame) -> double* {
+    const auto it = std::lower_bound(frames.begin(), frames.end(), frame);
+    if (it == frames.end() || *it != frame) {
+      throw std::logic_error("calibration: no board pose for frame " + std::to_string(frame));
+    }
+    return boards[it - frames.begin()].v;
+  };
   for (const Observation& o : observations) {
     Estimate::CameraParameters& c = estimate.cameras[o.camera];
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<CornerResidual, 2, 4, 5, 6, 6>(
                                  new CornerResidual(corners_in_board[o.id], o.pixel)),
-                             &loss, c.intrinsics, c.distortion, c.cam_from_world.v,
-                             estimate.world_from_board.at(o.frame).v);
+                             &loss, c.intrinsics, c.distortion, c.cam_from_world.v, board(o.frame));
   }
   std::vector<int> held;
   if (options.fix_tangential) {
@@ -251,7 +269,7 @@ int Adjust(const std::vector<Observation>& observations,
   // Board poses first: the Schur complement eliminates them, leaving a small dense system of
   // 15 parameters per camera.
   auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-  for (auto& [frame, pose] : estimate.world_from_board) {
+  for (Pose6& pose : boards) {
     if (problem.HasParameterBlock(pose.v)) ordering->AddElementToGroup(pose.v, 0);
   }
   for (Estimate::CameraParameters& c : estimate.cameras) {
@@ -270,6 +288,7 @@ int Adjust(const std::vector<Observation>& observations,
   ceres::Solver::Summary summary;
   const Stopwatch stopwatch;
   ceres::Solve(solver, &problem, &summary);
+  for (size_t i = 0; i < frames.size(); ++i) estimate.world_from_board[frames[i]] = boards[i];
   LogVerbose("calibration: bundle adjustment of " + std::to_string(observations.size()) +
              " corners, " + std::to_string(summary.iterations.size()) + " iterations, " +
              Figure(stopwatch.Seconds()) + " s");

@@ -25,6 +25,7 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "core/geometry.h"
+#include "core/json_file.h"
 #include "core/landmarks_file.h"
 #include "core/log.h"
 #include "core/mesh_io.h"
@@ -707,7 +708,7 @@ SynthSummary RunSynthSession(const SynthOptions& options, const std::string& out
                     {"ground_truth", summary.seconds_ground_truth},
                     {"total_wall", summary.seconds_total},
                     {"cpu", summary.cpu_seconds}};
-    WriteJson((tmp / "synth.json").string(), j);
+    WriteJsonWithTimings((tmp / "synth.json").string(), j, 2);
   }
 
   // Publish: the new session replaces an old one only now that it is complete.

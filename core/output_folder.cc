@@ -390,8 +390,11 @@ bool CheckOutputFolder(const std::string& path_in, const OutputFolderOptions& op
   const fs::path parent = p.parent_path();
   {
     struct stat st;
-    if (::stat(parent.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
+    if (::stat(parent.c_str(), &st) != 0) {
       throw IoError("cannot write " + path + ": folder " + parent.string() + " does not exist");
+    }
+    if (!S_ISDIR(st.st_mode)) {
+      throw IoError("cannot write " + path + ": " + parent.string() + " is not a folder");
     }
   }
   CheckNotAnInput(path, Canonical(p.string()), options.inputs, cmd, options.flag);

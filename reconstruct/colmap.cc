@@ -22,7 +22,9 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "core/log.h"
+#include "core/ply.h"
 #include "core/process.h"
+#include "reconstruct/feature_matching.h"
 
 extern char** environ;
 
@@ -964,11 +966,18 @@ void ExtractAndMatchFeatures(const ColmapWorkspace& workspace, const RigCheckOpt
                          " needed): is the face in view, lit and in focus?");
     }
   }
-  RunColmap("exhaustive_matcher",
+  // Matching: facecap's own brute force (reconstruct/feature_matching.h: exhaustive_matcher's
+  // FLANN trees are randomly seeded), then COLMAP's geometric verification of those matches on
+  // one thread (its RANSAC draws from per-thread generators).
+  const std::string match_list = workspace.LogsDir() + "/matches.txt";
+  WriteMatchList(match_list, MatchDatabaseFeatures(workspace.DatabasePath()));
+  RunColmap("matches_importer",
             {{"database_path", workspace.DatabasePath()},
+             {"match_list_path", match_list},
+             {"match_type", "raw"},
              {"SiftMatching.use_gpu", "0"},
-             {"SiftMatching.num_threads", threads}},
-            logs.Next("exhaustive_matcher"), options.run);
+             {"SiftMatching.num_threads", "1"}},
+            logs.Next("matches_importer"), options.run);
 }
 
 RigCheckReport CheckRigPoses(const ColmapWorkspace& workspace, const RigCheckOptions& options) {
@@ -1564,158 +1573,72 @@ void PoissonOptions::Check() const {
 
 namespace {
 
-struct PlyHeader {
-  bool binary = false;
-  int64_t vertices = 0;
-  int64_t faces = 0;
-  // Vertex properties in order: name and size in bytes (binary) / type name.
-  std::vector<std::pair<std::string, std::string>> properties;
-  std::streamoff data_start = 0;
-  bool vertex_first = false;
-};
-
-int TypeSize(const std::string& type) {
-  if (type == "char" || type == "uchar" || type == "int8" || type == "uint8") return 1;
-  if (type == "short" || type == "ushort" || type == "int16" || type == "uint16") return 2;
-  if (type == "int" || type == "uint" || type == "float" || type == "int32" || type == "uint32" ||
-      type == "float32") {
-    return 4;
-  }
-  if (type == "double" || type == "float64") return 8;
-  return 0;
-}
-
-PlyHeader ReadPlyHeader(std::istream& in, const std::string& path) {
-  PlyHeader header;
-  std::string line;
-  if (!std::getline(in, line) || Trim(line) != "ply") {
-    throw InvalidInput(path + " is not a PLY file");
-  }
-  std::string element;
-  int element_index = -1;
-  while (std::getline(in, line)) {
-    std::istringstream words(Trim(line));
-    std::string key;
-    words >> key;
-    if (key == "format") {
-      std::string format;
-      words >> format;
-      if (format == "ascii") {
-        header.binary = false;
-      } else if (format == "binary_little_endian") {
-        header.binary = true;
-      } else {
-        throw InvalidInput(path + ": PLY format " + format + " is not supported");
-      }
-    } else if (key == "element") {
-      int64_t count = 0;
-      words >> element >> count;
-      ++element_index;
-      if (element == "vertex") {
-        header.vertices = count;
-        header.vertex_first = element_index == 0;
-      } else if (element == "face") {
-        header.faces = count;
-      }
-    } else if (key == "property" && element == "vertex") {
-      std::string type, name;
-      words >> type >> name;
-      if (type == "list" || TypeSize(type) == 0) {
-        throw InvalidInput(path + ": vertex property " + name + " of type " + type +
-                           " is not supported");
-      }
-      header.properties.emplace_back(name, type);
-    } else if (key == "end_header") {
-      header.data_start = in.tellg();
-      return header;
-    }
-  }
-  throw InvalidInput(path + ": the PLY header has no end_header");
-}
-
-double ReadBinaryValue(const unsigned char* p, const std::string& type) {
-  // Little-endian decoding of every PLY scalar type.
-  uint64_t bits = 0;
-  const int size = TypeSize(type);
-  for (int i = 0; i < size; ++i) bits |= uint64_t(p[i]) << (8 * i);
-  if (type == "float" || type == "float32") {
-    const uint32_t b = static_cast<uint32_t>(bits);
-    float f;
-    std::memcpy(&f, &b, 4);
-    return f;
-  }
-  if (type == "double" || type == "float64") {
-    double d;
-    std::memcpy(&d, &bits, 8);
-    return d;
-  }
-  if (type == "char" || type == "int8") return static_cast<int8_t>(bits);
-  if (type == "short" || type == "int16") return static_cast<int16_t>(bits);
-  if (type == "int" || type == "int32") return static_cast<int32_t>(bits);
-  return static_cast<double>(bits);
+std::string ReadFileBytes(const std::string& path) {
+  RequireRegularFile(path, "");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError("cannot read " + path + ": the file is missing or unreadable");
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  return bytes.str();
 }
 
 // Number of vertices and faces a PLY header declares (for checking COLMAP's outputs).
 std::pair<int64_t, int64_t> PlyCounts(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError("cannot read " + path + ": the file is missing or unreadable");
-  const PlyHeader header = ReadPlyHeader(in, path);
-  return {header.vertices, header.faces};
+  const std::string bytes = ReadFileBytes(path);
+  const PlyHeader header = ParsePlyHeader(bytes.data(), bytes.size(), path);
+  const PlyElement* vertex = header.Find("vertex");
+  const PlyElement* face = header.Find("face");
+  return {vertex ? vertex->count : 0, face ? face->count : 0};
+}
+
+// Rewrites a PLY without its header's comment lines: PoissonRecon writes its timings, memory and
+// the (temporary) file names there, which would make the same mesh differ from run to run.
+void RemovePlyComments(const std::string& path) {
+  const std::string bytes = ReadFileBytes(path);
+  const PlyHeader header = ParsePlyHeader(bytes.data(), bytes.size(), path);
+  if (header.comments.empty()) return;
+  std::string text;
+  std::istringstream lines(bytes.substr(0, header.body_offset));
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("comment", 0) == 0 || line.rfind("obj_info", 0) == 0) continue;
+    text += line + "\n";
+  }
+  WriteTextAtomically(path, text + bytes.substr(header.body_offset));
 }
 
 }  // namespace
 
 FusedPoints ReadFusedPly(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError("cannot read " + path + ": the file is missing or unreadable");
-  const PlyHeader header = ReadPlyHeader(in, path);
-  if (!header.vertex_first && header.vertices > 0) {
-    throw InvalidInput(path + ": the vertex element must come first");
-  }
-  std::map<std::string, int> column;
-  for (size_t i = 0; i < header.properties.size(); ++i) column[header.properties[i].first] = i;
-  for (const char* required : {"x", "y", "z"}) {
-    if (!column.count(required)) throw InvalidInput(path + ": vertices have no " + required);
-  }
-  const bool has_normals = column.count("nx") && column.count("ny") && column.count("nz");
-  const bool has_colors = column.count("red") && column.count("green") && column.count("blue");
+  // core/ply.h checks the whole file against its header before anything is read.
+  const std::string bytes = ReadFileBytes(path);
+  const PlyHeader header = ParsePlyHeader(bytes.data(), bytes.size(), path);
+  PlyMeshRequirements requirements;
+  requirements.faces = false;
+  CheckPlyBody(bytes.data(), bytes.size(), header, path, requirements);
+  const PlyElement& element = *header.Find("vertex");
+  const std::vector<double> values =
+      ReadPlyScalars(bytes.data(), bytes.size(), header, "vertex", path);
+  const size_t stride = element.properties.size();
+  auto column = [&](const char* name) { return element.Find(name); };
+  const int x = column("x"), y = column("y"), z = column("z");
+  const bool has_normals = column("nx") >= 0 && column("ny") >= 0 && column("nz") >= 0;
+  const bool has_colors = column("red") >= 0 && column("green") >= 0 && column("blue") >= 0;
   FusedPoints points;
-  const int64_t n = header.vertices;
+  const int64_t n = element.count;
   points.positions_mm.resize(n, 3);
   points.normals = PositionsD::Zero(n, 3);
-  points.colors.assign(n, Rgb{0, 0, 0});
-  std::vector<double> values(header.properties.size());
-  std::vector<int> offsets;
-  int stride = 0;
-  for (const auto& [name, type] : header.properties) {
-    offsets.push_back(stride);
-    stride += TypeSize(type);
-  }
-  std::vector<unsigned char> record(stride);
+  points.colors.assign(static_cast<size_t>(n), Rgb{0, 0, 0});
   for (int64_t v = 0; v < n; ++v) {
-    if (header.binary) {
-      if (!in.read(reinterpret_cast<char*>(record.data()), stride)) {
-        throw IoError(path + " is truncated: vertex " + std::to_string(v) + " of " +
-                      std::to_string(n) + " is missing");
-      }
-      for (size_t k = 0; k < values.size(); ++k) {
-        values[k] = ReadBinaryValue(record.data() + offsets[k], header.properties[k].second);
-      }
-    } else {
-      for (double& value : values) {
-        if (!(in >> value)) {
-          throw IoError(path + " is truncated or malformed at vertex " + std::to_string(v));
-        }
-      }
-    }
-    points.positions_mm.row(v) << values[column["x"]], values[column["y"]], values[column["z"]];
+    const double* row = values.data() + static_cast<size_t>(v) * stride;
+    points.positions_mm.row(v) << row[x], row[y], row[z];
     if (has_normals) {
-      points.normals.row(v) << values[column["nx"]], values[column["ny"]], values[column["nz"]];
+      points.normals.row(v) << row[column("nx")], row[column("ny")], row[column("nz")];
     }
     if (has_colors) {
-      points.colors[v] = {static_cast<uint8_t>(values[column["red"]]),
-                          static_cast<uint8_t>(values[column["green"]]),
-                          static_cast<uint8_t>(values[column["blue"]])};
+      points.colors[static_cast<size_t>(v)] = {
+          static_cast<uint8_t>(std::clamp(row[column("red")], 0.0, 255.0)),
+          static_cast<uint8_t>(std::clamp(row[column("green")], 0.0, 255.0)),
+          static_cast<uint8_t>(std::clamp(row[column("blue")], 0.0, 255.0))};
     }
   }
   return points;
@@ -1795,6 +1718,7 @@ void RunPoissonMesher(const std::string& fused_ply, const std::string& mesh_ply,
                               FormatNumber(options.trim) + "): lower the depth or the trim; see " +
                               log);
     }
+    RemovePlyComments(tmp);
   });
 }
 

@@ -415,8 +415,11 @@ struct FusionOptions {
   double max_reproj_error_px = 2.0;
   double max_depth_error = 0.01;
   double max_normal_error_deg = 10.0;
-  // Threads (-1 = all cores).
-  int num_threads = -1;
+  // Threads (-1 = all cores). One by default: with more, COLMAP 3.8 fuses the pixels in an order
+  // that depends on thread timing, so fused.ply (its point count too) and everything after it
+  // changed from run to run; one thread was as fast here (0.4-0.5 s for 4 x 640x480, 3.5-4.3 s
+  // for 8 x 1280x1024, either way).
+  int num_threads = 1;
   ColmapRunOptions run;
 
   // Throws InvalidInput naming the field and the bad value.

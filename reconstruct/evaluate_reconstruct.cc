@@ -18,6 +18,7 @@
 #include "core/files.h"
 #include "core/geometry.h"
 #include "core/image.h"
+#include "core/json_file.h"
 #include "core/log.h"
 #include "core/mesh_io.h"
 #include "core/output_folder.h"
@@ -399,7 +400,10 @@ ReconstructEvaluation EvaluateReconstruct(const std::string& session_folder,
   const Triangles true_triangles = MeshTriangles(truth_sequence.topology());
 
   // reconstruct/: report, reference, tracked sequence.
-  const nlohmann::json report = ReadJson(report_path);
+  nlohmann::json report = ReadJson(report_path);
+  if (FileExists(TimingsPathFor(report_path))) {
+    MergeTimings(&report, ReadJson(TimingsPathFor(report_path)));
+  }
   TrackedSequence tracked;
   {
     const Mesh topology = ReadUncheckedMesh(tracked_ply);
@@ -928,7 +932,7 @@ ReconstructEvaluation RunReconstructEvaluation(const std::string& session_folder
   }
   // Written beside out_dir under a temporary name, renamed over it when complete.
   StagingFolder staging(out.string(), out_options);
-  WriteTextAtomically(staging.File("evaluation.json"), EvaluationJson(r, options).dump(2) + "\n");
+  WriteJsonWithTimings(staging.File("evaluation.json"), EvaluationJson(r, options), 2);
   WriteTextAtomically(staging.File("vertex_errors.json"), VertexErrorsJson(r).dump() + "\n");
   const Mesh reference =
       ReadUncheckedMesh((fs::path(r.session) / "reconstruct" / "reference.ply").string());

@@ -14,6 +14,7 @@
 #include "capture/video.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "core/json_file.h"
 #include "core/log.h"
 #include "core/mesh_io.h"
 #include "core/output_folder.h"
@@ -482,7 +483,7 @@ ReconstructResult RunReconstructStage(const std::string& session_or_yaml,
                             last_images[overlay_camera], tracked.sequence, r.first_frame));
     r.total_seconds = total.Seconds();
     r.cpu_seconds = ProcessCpuSeconds(/*include_children=*/true) - cpu_start;
-    WriteTextAtomically(out.File("reconstruct.json"), ResultJson(r, session).dump(2) + "\n");
+    WriteJsonWithTimings(out.File("reconstruct.json"), ResultJson(r, session), 2);
     out.Commit();
   } catch (const ExternalToolError& e) {
     // The COLMAP logs live in the staging folder, which goes when the stage fails: keep them.

@@ -27,7 +27,8 @@ PACKAGES=(
   libeigen3-dev libopenmesh-dev libtbb-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libspdlog-dev libfmt-dev libgtest-dev libgmock-dev libbenchmark-dev
   libcgal-dev libgmp-dev libmpfr-dev
-  libceres-dev libopencv-dev libopencv-contrib-dev colmap
+  libceres-dev libopencv-dev libopencv-contrib-dev colmap libsqlite3-dev
+  libblas3 liblapack3  # the reference BLAS/LAPACK facecap's binaries run with (CMakeLists.txt)
   libdlib-dev libdlib-data libtinygltf-dev libnanoflann-dev
   libegl-dev libgl-dev libegl-mesa0 libgbm1 libpng-dev
   chromium  # the report's rendering test (headless, tests/app/run_cli_test.cc)

@@ -10,6 +10,7 @@
 #include "core/curvature_stage.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "core/json_file.h"
 #include "core/landmarks_file.h"
 #include "core/log.h"
 #include "core/mesh_io.h"
@@ -348,7 +349,7 @@ SelectResult RunSelectJob(const SelectJob& job_in) {
                          {"refine", r.seconds_refine}, {"select", r.seconds_select},
                          {"write", r.seconds_write}};
   report["segments"] = SelectionJson(job, r, frame0)["segments"];
-  WriteJson(job.out_dir + "/report.json", report);
+  WriteJsonWithTimings(job.out_dir + "/report.json", report, 1);
   staging.Commit();
   return r;
 }

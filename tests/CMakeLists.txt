@@ -136,3 +136,4 @@ endif()
 facecap_add_test(output_safety_cli_test app/output_safety_cli_test.cc
   LIBS facecap_capture nlohmann_json::nlohmann_json)
 facecap_add_test(process_test core/process_test.cc)
+facecap_add_test(determinism_cli_test app/determinism_cli_test.cc LIBS facecap_capture)

@@ -18,6 +18,7 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "core/output_folder.h"
+#include "tests/support/session_text.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {
@@ -110,6 +111,25 @@ TEST_F(PipelineTest, ChangedInputRerunsThatStageAndTheLaterOnes) {
   std::string text;
   f >> text;
   EXPECT_EQ(text, "yabc");
+}
+
+// Issue 16 case 3: a damaged reconstruct/sequence.ply made every later run fail at landmarks,
+// because the fingerprint covered only reconstruct's inputs. A stage whose own output changed
+// since it wrote it runs again.
+TEST_F(PipelineTest, AChangedOutputRerunsItsStage) {
+  const auto table = Table(&fake);
+  RunTable(table, dir.path());
+  Rewrite(dir.File("b/out.txt"), "damaged");
+  PipelineContext context{dir.path(), dir.path() + "/session.yaml", nullptr};
+  const PipelineReport report = RunPipeline(table, context, {});
+  ASSERT_EQ(report.stages.size(), 3u);
+  EXPECT_EQ(report.stages[0].status, S::kUpToDate);
+  EXPECT_EQ(report.stages[1].status, S::kRan);
+  EXPECT_EQ(report.stages[1].reason, "its output changed since it was written: b/out.txt changed");
+  EXPECT_EQ(report.stages[2].status, S::kRan);  // it reads b/out.txt, now rewritten
+  EXPECT_EQ(testing::ReadText(dir.File("b/out.txt")), "xab");
+  EXPECT_EQ(RunTable(table, dir.path()),
+            (std::vector<S>{S::kUpToDate, S::kUpToDate, S::kUpToDate}));
 }
 
 TEST_F(PipelineTest, ChangedOptionRerunsThatStageAndTheLaterOnes) {

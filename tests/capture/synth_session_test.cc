@@ -232,7 +232,10 @@ TEST_F(SynthSessionTest, TheSameSeedGivesTheSameFiles) {
   RunSynthSession(SmallOptions(), again);
   int compared = 0;
   for (const auto& entry : fs::recursive_directory_iterator(Session())) {
-    if (!entry.is_regular_file() || entry.path().filename() == "synth.json") continue;
+    if (!entry.is_regular_file() || entry.path().filename() == "synth.json" ||
+        entry.path().filename() == "synth.timings.json") {
+      continue;
+    }
     const fs::path relative = fs::relative(entry.path(), Session());
     if (relative == "session.yaml") continue;  // names its folder
     EXPECT_EQ(ReadFile(entry.path().string()), ReadFile((fs::path(again) / relative).string()))

@@ -10,6 +10,7 @@
 #include <random>
 
 #include "core/error.h"
+#include "tests/support/small_disk.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {
@@ -122,6 +123,14 @@ TEST(VideoTest, RefusesMisuseWithClearErrors) {
     EXPECT_NE(std::string(e.what()).find("64x64"), std::string::npos) << e.what();
   }
   EXPECT_THROW(writer.Close(), IoError);  // no frame written
+  // A full disk: OpenCV's writer says nothing, the read-back frame count does.
+  {
+    VideoWriter big(dir.File("big.avi"), 96, 64, 30.0);
+    testing::FileSizeLimit limit(4096);
+    for (int f = 0; f < 40; ++f) big.Write(TestFrame(96, 64, f));
+    EXPECT_THROW(big.Close(), IoError);
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir.File("big.avi")));
   EXPECT_THROW(ParseVideoCodec("h264"), InvalidInput);
   EXPECT_EQ(ParseVideoCodec("MJPG"), VideoCodec::kMjpg);
 }
@@ -133,6 +142,19 @@ TEST(VideoTest, MissingCorruptAndTruncatedFilesGiveErrors) {
     FAIL();
   } catch (const IoError& e) {
     EXPECT_NE(std::string(e.what()).find("cam07.avi does not exist"), std::string::npos);
+  }
+  // Issue 16 case 9: a device, a folder or a pipe was "a video that does not exist".
+  try {
+    ProbeVideo("/dev/zero");
+    FAIL();
+  } catch (const IoError& e) {
+    EXPECT_EQ(std::string(e.what()), "video /dev/zero is a character device, not a regular file");
+  }
+  try {
+    ProbeVideo(dir.path());
+    FAIL();
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("is a folder, not a regular file"), std::string::npos);
   }
   {
     std::ofstream junk(dir.File("junk.avi"));

@@ -424,8 +424,15 @@ void WritesTheEvaluationFolderAtomically(const CapturedSession& cs) {
   EXPECT_EQ(j["cameras"].size(), 3u);
   EXPECT_EQ(j["tracked"]["per_frame"].size(), r.frames.size());
   EXPECT_EQ(j["reference"]["geometry"]["rms_mm"].get<double>(), r.reference_geometry.rms_mm);
-  EXPECT_EQ(j["goals"].size(), 6u);
-  EXPECT_EQ(j["goals"][5]["result"], "pass");
+  // The figures' goals here, the tracking time's with the timings (core/json_file.h).
+  EXPECT_EQ(j["goals"].size(), 5u);
+  EXPECT_FALSE(j.contains("seconds"));
+  std::ifstream tin(out + "/evaluation.timings.json");
+  const nlohmann::json t = nlohmann::json::parse(tin);
+  ASSERT_EQ(t["goals"].size(), 1u);
+  EXPECT_EQ(t["goals"][0]["figure"], "tracking time per frame");
+  EXPECT_EQ(t["goals"][0]["result"], "pass");
+  EXPECT_TRUE(t["seconds"].contains("evaluation"));
   // The per-vertex errors for the report's renders, rounded to 0.001 mm.
   {
     std::ifstream vin(out + "/vertex_errors.json");

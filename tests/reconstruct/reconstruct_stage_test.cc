@@ -91,7 +91,11 @@ void CheckOutputs(const std::string& session, const ReconstructResult* result) {
   EXPECT_EQ(j["first_frame"], 2);
   EXPECT_EQ(j["frame_count"], 6);
   EXPECT_EQ(j["frames"].size(), 5u);
-  EXPECT_GT(j["seconds"]["per_frame"].get<double>(), 0.0);
+  // Timings are kept apart (core/json_file.h), so that the figures compare byte for byte.
+  EXPECT_FALSE(j.contains("seconds"));
+  std::ifstream timings_in(out + "/reconstruct.timings.json");
+  const nlohmann::json timings = nlohmann::json::parse(timings_in);
+  EXPECT_GT(timings["seconds"]["per_frame"].get<double>(), 0.0);
   EXPECT_GT(j["rig_check"]["points3d"].get<int>(), 300);
   EXPECT_LT(j["rig_check"]["median_reprojection_error_px"].get<double>(), 0.3);
 
@@ -185,6 +189,27 @@ void CheckErrors(const std::string& session, const testing::TempDir* dir) {
     ADD_FAILURE() << "no error without COLMAP";
   } catch (const ExternalToolError& e) {
     EXPECT_NE(std::string(e.what()).find("no-such-colmap"), std::string::npos) << e.what();
+  }
+  // Issue 16 case 9: COLMAP failed, and the "full log" its message named lay in the staging
+  // folder that the failure had just removed. The log is kept in SESSION/logs/.
+  const std::string fake = dir->File("failing-colmap");
+  std::ofstream(fake) << "#!/bin/sh\necho \"the fake COLMAP fails: $1\"\nexit 3\n";
+  fs::permissions(fake, fs::perms::owner_all);
+  ReconstructOptions failing;
+  failing.rig_check.run.executable = fake;
+  failing.frame_count = 2;
+  try {
+    RunReconstructStage(session, failing);
+    ADD_FAILURE() << "no error from a failing COLMAP";
+  } catch (const ExternalToolError& e) {
+    const std::string message = e.what();
+    const size_t at = message.find("full log: ");
+    ASSERT_NE(at, std::string::npos) << message;
+    const std::string log = message.substr(at + 10);
+    EXPECT_EQ(log.rfind(session + "/logs/", 0), 0u) << message;
+    EXPECT_NE(testing::ReadText(log).find("the fake COLMAP fails: feature_extractor"),
+              std::string::npos)
+        << log;
   }
   EXPECT_EQ(fs::last_write_time(session + "/reconstruct/sequence.pc2"), before);
   for (const auto& entry : fs::directory_iterator(session)) {

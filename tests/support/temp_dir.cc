@@ -28,15 +28,18 @@ TempDir::~TempDir() {
 
 std::string TempDir::File(const std::string& name) const { return path_ + "/" + name; }
 
+std::string FacecapBinary() {
+  const char* other = std::getenv("FACECAP_TEST_BINARY");
+  return other != nullptr && *other != '\0' ? other : FACECAP_BINARY;
+}
+
 int RunFacecap(const std::string& arguments, std::string* output) {
   return RunFacecapAfter("", arguments, output);
 }
 
 int RunFacecapAfter(const std::string& shell_prefix, const std::string& arguments,
                     std::string* output) {
-  const char* other = std::getenv("FACECAP_TEST_BINARY");  // another build, for comparisons
-  const std::string binary = other != nullptr && *other != '\0' ? other : FACECAP_BINARY;
-  const std::string command = shell_prefix + binary + " " + arguments + " 2>&1";
+  const std::string command = shell_prefix + FacecapBinary() + " " + arguments + " 2>&1";
   FILE* pipe = popen(command.c_str(), "r");
   if (pipe == nullptr) return -1;
   std::array<char, 4096> buffer;

@@ -23,6 +23,10 @@ class TempDir {
 // fills `output` with stdout and stderr combined.
 int RunFacecap(const std::string& arguments, std::string* output);
 
+// The facecap binary the tests run: FACECAP_TEST_BINARY when set (another build, for
+// comparisons), else the one this build made.
+std::string FacecapBinary();
+
 // The same after a shell prefix ("trap '' XFSZ; ulimit -f 100; ", "cd X && ").
 int RunFacecapAfter(const std::string& shell_prefix, const std::string& arguments,
                     std::string* output);
