@@ -17,11 +17,17 @@ option(FACECAP_WERROR "Treat compiler warnings as errors" OFF)
 option(FACECAP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(FACECAP_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(FACECAP_BUILD_BENCHMARKS "Build benchmarks/ (needs CGAL)" ON)
+# The libFuzzer targets of tests/fuzz/ (clang; scripts/fuzz.sh configures build-fuzz with them and
+# the sanitizer flags).
+option(FACECAP_FUZZ "Build the libFuzzer targets (clang only)" OFF)
 
 add_library(facecap_warnings INTERFACE)
-# maybe-uninitialized fires inside Eigen when OpenMesh stores Eigen vectors (a known false positive).
-target_compile_options(facecap_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-deprecated-copy
-  -Wno-maybe-uninitialized)
+target_compile_options(facecap_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-deprecated-copy)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  # maybe-uninitialized fires inside Eigen when OpenMesh stores Eigen vectors (a known false
+  # positive); gcc only (clang, for the fuzz build, has no such warning).
+  target_compile_options(facecap_warnings INTERFACE -Wno-maybe-uninitialized)
+endif()
 if(FACECAP_WERROR)
   target_compile_options(facecap_warnings INTERFACE -Werror)
 endif()

@@ -1,9 +1,14 @@
 #include "capture/camera_rig.h"
 
+#include <yaml-cpp/yaml.h>
+
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <opencv2/core.hpp>
 #include <random>
@@ -49,51 +54,51 @@ Eigen::Vector2d Distort(const Eigen::Matrix<double, 5, 1>& d, const Eigen::Vecto
 }
 
 // Reads a matrix under `key` of `node` with one of the accepted shapes (rows x cols), as doubles.
-Eigen::MatrixXd ReadMatrix(const cv::FileNode& node, const std::string& key,
+// Readers of rig.yaml's nodes (yaml-cpp; the document's shape was checked by CheckRigDocument).
+Eigen::MatrixXd ReadMatrix(const YAML::Node& node, const std::string& key,
                            const std::vector<std::pair<int, int>>& shapes,
                            const std::string& where) {
-  const cv::FileNode entry = node[key];
-  if (entry.empty()) throw InvalidInput(where + ": key " + key + " is missing");
-  cv::Mat mat;
-  try {
-    entry >> mat;
-  } catch (const cv::Exception& e) {
-    throw InvalidInput(where + ": key " + key + " is not an OpenCV matrix (" + e.msg + ")");
+  const YAML::Node entry = node[key];
+  if (!entry) throw InvalidInput(where + ": key " + key + " is missing");
+  if (!entry.IsMap() || entry.Tag().find("opencv-matrix") == std::string::npos) {
+    throw InvalidInput(where + ": key " + key + " is not an OpenCV matrix (!!opencv-matrix)");
   }
-  if (mat.empty()) throw InvalidInput(where + ": key " + key + " is not an OpenCV matrix");
+  const int rows = entry["rows"].as<int>(), cols = entry["cols"].as<int>();
   bool shape_ok = false;
   std::string expected;
-  for (const auto& [rows, cols] : shapes) {
-    shape_ok = shape_ok || (mat.rows == rows && mat.cols == cols);
-    expected +=
-        (expected.empty() ? "" : " or ") + std::to_string(rows) + "x" + std::to_string(cols);
+  for (const auto& [r, c] : shapes) {
+    shape_ok = shape_ok || (rows == r && cols == c);
+    expected += (expected.empty() ? "" : " or ") + std::to_string(r) + "x" + std::to_string(c);
   }
-  if (!shape_ok || mat.channels() != 1) {
+  if (!shape_ok) {
     throw InvalidInput(where + ": key " + key + " must be a " + expected + " matrix, got " +
-                       std::to_string(mat.rows) + "x" + std::to_string(mat.cols) +
-                       (mat.channels() != 1 ? " with several channels" : ""));
+                       std::to_string(rows) + "x" + std::to_string(cols));
   }
-  cv::Mat as_double;
-  mat.convertTo(as_double, CV_64F);
-  Eigen::MatrixXd out(as_double.rows, as_double.cols);
-  for (int r = 0; r < as_double.rows; ++r) {
-    for (int c = 0; c < as_double.cols; ++c) out(r, c) = as_double.at<double>(r, c);
+  Eigen::MatrixXd out(rows, cols);
+  const YAML::Node data = entry["data"];
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) out(r, c) = std::strtod(data[r * cols + c].Scalar().c_str(), nullptr);
   }
   return out;
 }
 
-int ReadInt(const cv::FileNode& node, const std::string& key, const std::string& where) {
-  const cv::FileNode entry = node[key];
-  if (entry.empty()) throw InvalidInput(where + ": key " + key + " is missing");
-  if (!entry.isInt()) throw InvalidInput(where + ": key " + key + " must be an integer");
-  return static_cast<int>(entry);
+int ReadInt(const YAML::Node& node, const std::string& key, const std::string& where) {
+  const YAML::Node entry = node[key];
+  if (!entry) throw InvalidInput(where + ": key " + key + " is missing");
+  const std::string text = entry.IsScalar() ? entry.Scalar() : std::string();
+  const size_t sign = !text.empty() && text[0] == '-' ? 1 : 0;
+  if (text.size() == sign || text.size() > 9 + sign ||
+      text.find_first_not_of("0123456789", sign) != std::string::npos) {
+    throw InvalidInput(where + ": key " + key + " must be an integer");
+  }
+  return std::stoi(text);
 }
 
-std::string ReadString(const cv::FileNode& node, const std::string& key, const std::string& where) {
-  const cv::FileNode entry = node[key];
-  if (entry.empty()) throw InvalidInput(where + ": key " + key + " is missing");
-  if (!entry.isString()) throw InvalidInput(where + ": key " + key + " must be a string");
-  return static_cast<std::string>(entry);
+std::string ReadString(const YAML::Node& node, const std::string& key, const std::string& where) {
+  const YAML::Node entry = node[key];
+  if (!entry) throw InvalidInput(where + ": key " + key + " is missing");
+  if (!entry.IsScalar()) throw InvalidInput(where + ": key " + key + " must be a string");
+  return entry.Scalar();
 }
 
 template <typename Derived>
@@ -221,21 +226,79 @@ void WriteRigYaml(const std::string& path, const CameraRig& rig) {
 
 namespace {
 
-// OpenCV's FileStorage keeps a key given twice in one map (the reader then sees one of them):
-// refused, as facecap refuses it in session.yaml.
-void CheckNoDuplicateKeys(const cv::FileNode& node, const std::string& path) {
-  if (node.isMap()) {
-    std::set<std::string> seen;
-    for (const std::string& key : node.keys()) {
-      if (!seen.insert(key).second) {
-        throw InvalidInput(path + ": the key " + key + " appears twice in one map");
+// The document's shape checked with yaml-cpp before OpenCV's FileStorage reads it: OpenCV
+// allocates whatever a matrix's rows x cols say (a damaged "rows:" asked for 48 GB) and
+// terminates the process on some malformed documents (found by tests/fuzz/fuzz_rig_yaml.cc).
+// Every "!!opencv-matrix" must have whole rows and cols in 0..64, a one-letter dt and exactly
+// rows x cols numbers.
+YAML::Node CheckRigDocument(const std::string& text, const std::string& path) {
+  std::string body = text;
+  // OpenCV writes the directive "%YAML:1.0", which is not YAML's "%YAML 1.x": dropped, the line
+  // kept so that line numbers stay right.
+  if (body.rfind("%YAML:", 0) == 0) body.erase(0, std::min(body.find('\n'), body.size()));
+  const YAML::Node root = LoadYamlStrict(path, body);
+  if (!root.IsMap()) throw InvalidInput(path + ": expected a map of keys (an OpenCV rig.yaml)");
+  // `where` names the node as ReadRigYaml's errors do: "camera 1 (cam01): key t".
+  std::function<void(const YAML::Node&, const std::string&)> walk = [&](const YAML::Node& node,
+                                                                       const std::string& where) {
+    const std::string line =
+        path + ":" + std::to_string(node.Mark().line + 1) + (where.empty() ? "" : ": " + where);
+    if (node.IsMap() && node.Tag().find("opencv-matrix") != std::string::npos) {
+      auto whole = [&](const char* key) {
+        const YAML::Node n = node[key];
+        long value = -1;
+        if (n && n.IsScalar()) {
+          const std::string v = n.Scalar();
+          if (!v.empty() && v.size() <= 3 && v.find_first_not_of("0123456789") == std::string::npos) {
+            value = std::stol(v);
+          }
+        }
+        if (value < 0 || value > 64) {
+          throw InvalidInput(line + ": a matrix's " + key + " must be a whole number from 0 to 64");
+        }
+        return value;
+      };
+      const long rows = whole("rows"), cols = whole("cols");
+      const YAML::Node dt = node["dt"];
+      if (!dt || !dt.IsScalar() || dt.Scalar().size() != 1 ||
+          std::string("ucwsifd").find(dt.Scalar()[0]) == std::string::npos) {
+        throw InvalidInput(line + ": a matrix's dt must be one of u c w s i f d");
+      }
+      const YAML::Node data = node["data"];
+      if (!data || !data.IsSequence() || static_cast<long>(data.size()) != rows * cols) {
+        throw InvalidInput(line + ": a matrix's data must list rows x cols = " +
+                           std::to_string(rows * cols) + " numbers");
+      }
+      for (const YAML::Node& v : data) {
+        char* end = nullptr;
+        const std::string number = v.IsScalar() ? v.Scalar() : std::string();
+        std::strtod(number.c_str(), &end);
+        if (number.empty() || end == number.c_str() || *end != '\0') {
+          throw InvalidInput(line + ": a matrix's data holds '" + number.substr(0, 20) +
+                             "', not a number");
+        }
+      }
+      return;
+    }
+    if (node.IsMap()) {
+      for (const auto& item : node) {
+        walk(item.second, (where.empty() ? "" : where + ": ") + "key " + item.first.Scalar());
+      }
+    } else if (node.IsSequence()) {
+      int index = 0;
+      for (const auto& item : node) {
+        std::string name = "camera " + std::to_string(index++);
+        if (item.IsMap() && item["name"] && item["name"].IsScalar()) {
+          name += " (" + item["name"].Scalar() + ")";
+        }
+        walk(item, name);
       }
     }
-    for (const cv::FileNode child : node) CheckNoDuplicateKeys(child, path);
-  } else if (node.isSeq()) {
-    for (const cv::FileNode child : node) CheckNoDuplicateKeys(child, path);
-  }
+  };
+  walk(root, "");
+  return root;
 }
+
 
 }  // namespace
 
@@ -249,28 +312,19 @@ CameraRig ReadRigYaml(const std::string& path) {
     content << in.rdbuf();
     text = content.str();
   }
-  // OpenCV's YAML parser recurses once per level and crashes on deep input: refused first.
-  CheckYamlNesting(text, path);
-  cv::FileStorage fs;
-  try {
-    if (!fs.open(text,
-                 cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML)) {
-      throw IoError("cannot open rig file " + path);
-    }
-  } catch (const cv::Exception& e) {
-    throw InvalidInput(path + " is not OpenCV FileStorage YAML: " + e.msg);
-  }
+  // Read with yaml-cpp after a strict check of the whole document (CheckRigDocument): OpenCV's
+  // FileStorage parser, which wrote the file, loops for ever, terminates the process or
+  // allocates gigabytes on some damaged documents (tests/fuzz/fuzz_rig_yaml.cc found them).
+  const YAML::Node root = CheckRigDocument(text, path);
   CameraRig rig;
   try {
-    const cv::FileNode root = fs.root();
-    CheckNoDuplicateKeys(root, path);
-    const cv::FileNode unit = root["length_unit"];
-    if (!unit.empty() && (!unit.isString() || static_cast<std::string>(unit) != "mm")) {
+    const YAML::Node unit = root["length_unit"];
+    if (unit && (!unit.IsScalar() || unit.Scalar() != "mm")) {
       throw InvalidInput(path + ": length_unit must be mm");
     }
     const int count = ReadInt(root, "camera_count", path);
-    const cv::FileNode cameras = root["cameras"];
-    if (cameras.empty() || !cameras.isSeq()) {
+    const YAML::Node cameras = root["cameras"];
+    if (!cameras || !cameras.IsSequence()) {
       throw InvalidInput(path + ": key cameras is missing or not a sequence");
     }
     if (static_cast<int>(cameras.size()) != count) {
@@ -278,9 +332,9 @@ CameraRig ReadRigYaml(const std::string& path) {
                          std::to_string(cameras.size()) + " cameras are listed");
     }
     int index = 0;
-    for (const cv::FileNode node : cameras) {
+    for (const YAML::Node& node : cameras) {
       std::string where = path + ": camera " + std::to_string(index);
-      if (!node.isMap()) throw InvalidInput(where + " is not a map");
+      if (!node.IsMap()) throw InvalidInput(where + " is not a map");
       Camera camera;
       camera.name = ReadString(node, "name", where);
       where += " (" + camera.name + ")";
@@ -288,17 +342,21 @@ CameraRig ReadRigYaml(const std::string& path) {
       camera.height = ReadInt(node, "image_height", where);
       camera.K = ReadMatrix(node, "K", {{3, 3}}, where);
       const Eigen::MatrixXd d = ReadMatrix(node, "distortion", {{1, 5}, {5, 1}}, where);
-      for (int i = 0; i < 5; ++i)
+      for (int i = 0; i < 5; ++i) {
         camera.distortion[i] = d(d.rows() == 1 ? 0 : i, d.rows() == 1 ? i : 0);
+      }
       camera.R = ReadMatrix(node, "R", {{3, 3}}, where);
       const Eigen::MatrixXd t = ReadMatrix(node, "t", {{3, 1}, {1, 3}}, where);
       for (int i = 0; i < 3; ++i) camera.t[i] = t(t.rows() == 1 ? 0 : i, t.rows() == 1 ? i : 0);
-      const cv::FileNode rms = node["reprojection_rms_px"];
-      if (!rms.empty()) {
-        if (!rms.isReal() && !rms.isInt()) {
+      const YAML::Node rms = node["reprojection_rms_px"];
+      if (rms) {
+        char* end = nullptr;
+        const std::string text_rms = rms.IsScalar() ? rms.Scalar() : std::string();
+        const double value = std::strtod(text_rms.c_str(), &end);
+        if (text_rms.empty() || *end != '\0') {
           throw InvalidInput(where + ": reprojection_rms_px must be a number");
         }
-        camera.reprojection_rms_px = static_cast<double>(rms);
+        camera.reprojection_rms_px = value;
       }
       try {
         camera.Check();
@@ -309,8 +367,8 @@ CameraRig ReadRigYaml(const std::string& path) {
       ++index;
     }
     rig.Check();
-  } catch (const cv::Exception& e) {
-    throw InvalidInput(path + ": " + e.msg);
+  } catch (const YAML::Exception& e) {
+    throw InvalidInput(path + ": " + e.what());
   }
   return rig;
 }

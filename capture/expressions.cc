@@ -21,6 +21,7 @@
 #include <utility>
 
 #include "core/error.h"
+#include "core/yaml_config.h"
 #include "core/geometry.h"
 
 namespace facecap {
@@ -1937,12 +1938,7 @@ T Scalar(const YAML::Node& node, const std::string& key) {
 }  // namespace
 
 Timeline ParseTimeline(const std::string& yaml_text) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::Exception& e) {
-    throw InvalidInput(std::string("timeline: not valid YAML: ") + e.what());
-  }
+  const YAML::Node root = LoadYamlStrict("timeline", yaml_text);
   if (!root.IsMap()) throw InvalidInput("timeline: expected a map of keys at the top level");
   const std::set<std::string> known = {"performance", "frames",    "frames_per_second",
                                        "builtin",     "seed",      "keyframes",

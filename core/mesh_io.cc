@@ -152,16 +152,29 @@ ObjCounts CheckObj(const std::string& text, const std::string& path) {
     for (std::string w; words >> w;) args.push_back(w);
     if (key == "v" || key == "vt" || key == "vn") {
       const size_t n = args.size();
-      const bool ok = key == "v"    ? (n == 3 || n == 4 || n == 6 || n == 7)
-                      : key == "vt" ? (n >= 1 && n <= 3)
-                                    : n == 3;
-      if (!ok) fail("'" + key + "' with " + std::to_string(n) + " numbers");
+      // x y z, or x y z r g b with colours in 0..1 (OpenMesh reads the six as a colour and
+      // converts it to bytes; homogeneous x y z w is not supported by its reader).
+      const bool ok = key == "v" ? (n == 3 || n == 6) : key == "vt" ? (n >= 1 && n <= 3) : n == 3;
+      if (!ok) {
+        fail("'" + key + "' with " + std::to_string(n) + " numbers" +
+             (key == "v" ? " (x y z, or x y z r g b)" : ""));
+      }
       for (const std::string& w : args) {
         double value;
         if (!number(w, &value)) {
           fail(key == "v" ? "vertex " + std::to_string(counts.vertices + 1) +
                                 " has the coordinate '" + w + "' (a finite number is needed)"
                           : "'" + key + "' has '" + w + "' (a finite number is needed)");
+        }
+      }
+      if (key == "v" && n == 6) {
+        for (size_t c = 3; c < 6; ++c) {
+          double value = 0;
+          number(args[c], &value);
+          if (value < 0 || value > 1) {
+            fail("vertex " + std::to_string(counts.vertices + 1) + " has the colour '" + args[c] +
+                 "' (colours are 0 to 1)");
+          }
         }
       }
       (key == "v" ? counts.vertices : key == "vt" ? texcoords : normals) += 1;
@@ -179,7 +192,9 @@ ObjCounts CheckObj(const std::string& text, const std::string& path) {
           if (part > 2) fail("the face corner '" + w + "' has more than three parts");
           const std::string field = w.substr(begin, i - begin);
           if (!field.empty()) {
-            if (field.size() > 12 || field.find_first_not_of("-+0123456789") != std::string::npos) {
+            const size_t digits = field[0] == '-' ? 1 : 0;
+            if (field.size() > 12 || field.size() == digits ||
+                field.find_first_not_of("0123456789", digits) != std::string::npos) {
               fail("the face corner '" + w + "' is not made of whole numbers");
             }
             const long long v = std::stoll(field);

@@ -25,12 +25,13 @@ void CheckNode(const YAML::Node& node, const std::string& path, int depth, int64
   if (node.IsMap()) {
     std::set<std::string> keys;
     for (const auto& item : node) {
-      if (item.first.IsScalar()) {
-        const std::string key = item.first.Scalar();
-        if (!keys.insert(key).second) {
-          throw InvalidInput(path + ":" + std::to_string(item.first.Mark().line + 1) + ": " + key +
-                             ": the key appears twice in one map");
-        }
+      const std::string line = std::to_string(item.first.Mark().line + 1);
+      if (!item.first.IsScalar()) {
+        throw InvalidInput(path + ":" + line + ": a key must be a name, not a list or a map");
+      }
+      const std::string key = item.first.Scalar();
+      if (!keys.insert(key).second) {
+        throw InvalidInput(path + ":" + line + ": " + key + ": the key appears twice in one map");
       }
       CheckNode(item.second, path, depth + 1, budget);
     }
@@ -39,7 +40,9 @@ void CheckNode(const YAML::Node& node, const std::string& path, int depth, int64
   }
 }
 
-YAML::Node Parse(const std::string& path, const std::string& text) {
+}  // namespace
+
+YAML::Node LoadYamlStrict(const std::string& path, const std::string& text) {
   CheckYamlNesting(text, path);
   YAML::Node root;
   try {
@@ -52,6 +55,8 @@ YAML::Node Parse(const std::string& path, const std::string& text) {
   CheckNode(root, path, 0, &budget);
   return root;
 }
+
+namespace {
 
 std::string ReadText(const std::string& path) {
   RequireRegularFile(path, "config");
@@ -119,11 +124,11 @@ void CheckYamlNesting(const std::string& text, const std::string& path, int max_
 }
 
 YamlConfig::YamlConfig(std::string path) : path_(std::move(path)) {
-  root_ = Parse(path_, ReadText(path_));
+  root_ = LoadYamlStrict(path_, ReadText(path_));
 }
 
 YamlConfig::YamlConfig(std::string path, const std::string& text) : path_(std::move(path)) {
-  root_ = Parse(path_, text);
+  root_ = LoadYamlStrict(path_, text);
 }
 
 void YamlConfig::Fail(const YAML::Node& node, const std::string& key,

@@ -22,6 +22,11 @@ inline constexpr int kMaxYamlDepth = 32;
 void CheckYamlNesting(const std::string& text, const std::string& path,
                       int max_depth = kMaxYamlDepth);
 
+// Parses `text` (named `path` in errors) strictly: CheckYamlNesting first, then yaml-cpp, then
+// every map's keys (names only, none twice) and a bound on the nodes aliases expand to. Throws
+// InvalidInput "PATH:LINE: ...".
+YAML::Node LoadYamlStrict(const std::string& path, const std::string& text);
+
 class YamlConfig {
  public:
   // Reads and parses `path`. Throws IoError when it cannot be read, InvalidInput (with the line)

@@ -137,3 +137,4 @@ facecap_add_test(output_safety_cli_test app/output_safety_cli_test.cc
   LIBS facecap_capture nlohmann_json::nlohmann_json)
 facecap_add_test(process_test core/process_test.cc)
 facecap_add_test(determinism_cli_test app/determinism_cli_test.cc LIBS facecap_capture)
+facecap_add_test(json_file_test core/json_file_test.cc)

@@ -251,7 +251,20 @@ TEST(RigYamlTest, ErrorsNameTheFileCameraAndKey) {
   for (int i = 0; i < 200; ++i) dashes += "- ";
   dashes += "x\n";
   expect_invalid(dashes, {"bad.yaml", "nested deeper than"});
-  // A key given twice (OpenCV refuses it too; the message names the file).
+  // Found by fuzzing: a damaged "rows:" made OpenCV allocate 48 GB; data that do not fill the
+  // matrix; a matrix header with a key as a list.
+  std::string bad_rows = text;
+  bad_rows.replace(bad_rows.find("rows: 3", second), 7, "rows: =");
+  expect_invalid(bad_rows, {"bad.yaml", "rows must be a whole number"});
+  std::string huge_rows = text;
+  huge_rows.replace(huge_rows.find("rows: 3", second), 7, "rows: 99999");
+  expect_invalid(huge_rows, {"bad.yaml", "rows must be a whole number from 0 to 64"});
+  std::string short_data = text;
+  const size_t data_at = short_data.find("data: [ ", short_data.find("K: !!opencv-matrix", second));
+  short_data.replace(data_at, 8, "data: [ 1., ");
+  expect_invalid(short_data, {"bad.yaml", "rows x cols = 9 numbers"});
+  expect_invalid("%YAML:1.0\n? [a, b]\n: 1\n", {"bad.yaml", "a key must be a name"});
+  // A key given twice (OpenCV keeps both; refused, naming the file).
   expect_invalid(Replace(text, "camera_count: 4", "camera_count: 4\ncamera_count: 4"), {"bad.yaml"});
 }
 

@@ -572,6 +572,9 @@ TEST(MeshIoHostile, BadObjLinesAreRefusedWithTheirLineNumber) {
       {"nan vertex", Replace(good, "v 1 0 0", "v nan 0.0 0.0"), ":2: vertex 2 has the coordinate 'nan'"},
       {"inf vertex", Replace(good, "v 1 0 0", "v 1 inf 0"), ":2: vertex 2 has the coordinate 'inf'"},
       {"short vertex", Replace(good, "v 1 0 0", "v 1 0"), ":2: 'v' with 2 numbers"},
+      // Found by fuzzing: OpenMesh reads six numbers as x y z r g b and converted 8 to a byte.
+      {"colour above 1", Replace(good, "v 1 0 0", "v 1 0 0 0 8 1"), ":2: vertex 2 has the colour '8'"},
+      {"homogeneous w", Replace(good, "v 1 0 0", "v 1 0 0 1"), ":2: 'v' with 4 numbers"},
       {"negative index", Replace(good, "f 1 3 2", "f -1 3 2"), ":5: the face corner '-1' uses a relative"},
       {"out of range", Replace(good, "f 1 3 2", "f 1 3 9"), ":5: face 0 uses vertex 9; the file has 4"},
       {"INT_MAX", Replace(good, "f 1 3 2", "f 1 3 2147483647"), "uses vertex 2147483647"},
@@ -580,6 +583,9 @@ TEST(MeshIoHostile, BadObjLinesAreRefusedWithTheirLineNumber) {
       {"zero index", Replace(good, "f 1 3 2", "f 0 3 2"), "indices start at 1"},
       {"repeated", Replace(good, "f 1 3 2", "f 1 3 3"), "uses a vertex twice"},
       {"garbage", Replace(good, "f 1 3 2", "f 1 x 2"), "is not made of whole numbers"},
+      // Found by fuzzing: a lone sign threw std::invalid_argument out of the reader.
+      {"lone sign", Replace(good, "f 1 3 2", "f + 3 2"), "is not made of whole numbers"},
+      {"lone minus", Replace(good, "f 1 3 2", "f 1/- 3 2"), "is not made of whole numbers"},
       {"unknown statement", good + "bogus 1 2 3\n", ":9: unknown statement 'bogus'"},
       {"texture index", Replace(good, "f 1 3 2", "f 1/5 3 2"), "uses texture coordinate 5"},
   };

@@ -1,0 +1,2 @@
+camera_count: 0
+cameras: []

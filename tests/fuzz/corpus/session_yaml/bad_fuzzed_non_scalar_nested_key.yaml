@@ -1,0 +1,3 @@
+session:
+  ? {name: x}
+  : 1

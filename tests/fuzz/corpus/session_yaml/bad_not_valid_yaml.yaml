@@ -1,0 +1,2 @@
+cameras: [a, b
+calibration: {rig: 'x}
