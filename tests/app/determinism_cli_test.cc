@@ -27,8 +27,8 @@
 #include <string>
 #include <thread>
 
-#include "capture/synth_session.h"
 #include "tests/support/session_text.h"
+#include "tests/support/small_session.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {
@@ -37,41 +37,6 @@ namespace {
 namespace fs = std::filesystem;
 using testing::ReadText;
 using testing::RunFacecap;
-
-SynthOptions Session() {
-  SynthOptions o;
-  o.vertices = 8000;
-  o.texture_size = 1024;
-  o.supersample = 1;
-  o.frames = 6;
-  o.timeline_yaml =
-      "frames: 6\n"
-      "keyframes:\n"
-      "  - {frame: 0, field: jaw_drop, weight: 0}\n"
-      "  - {frame: 5, field: jaw_drop, weight: 0.3}\n"
-      "  - {frame: 0, field: lip_corner_puller_left, weight: 0}\n"
-      "  - {frame: 5, field: lip_corner_puller_left, weight: 0.5}\n";
-  o.heldout_frames = 0;
-  o.calibration_frames = 20;
-  o.lead_in_frames = 5;
-  o.flash_frame = 3;
-  o.max_offset_frames = 2;
-  o.seed = 5;
-  return o;
-}
-
-void Configure(const std::string& session) {
-  std::ofstream(session + "/session.yaml", std::ios::app) << "reconstruct:\n"
-                                                             "  cleanup: {target_vertices: 6000}\n"
-                                                             "  tracking: {flow_preset: medium}\n"
-                                                             "landmarks:\n"
-                                                             "  frames: 3\n"
-                                                             "  mesh_only_check: false\n"
-                                                             "animate:\n"
-                                                             "  k: 1\n"
-                                                             "select:\n"
-                                                             "  selection: {num_points: 60}\n";
-}
 
 bool IsRunRecord(const fs::path& relative) {
   const std::string name = relative.filename().string();
@@ -177,8 +142,10 @@ bool RunAndKillAt(const std::string& session, const std::string& marker) {
 TEST(Determinism, TwoRunsAndResumedRunsGiveIdenticalOutputs) {
   testing::TempDir dir;
   const std::string pristine = dir.File("pristine");
-  RunSynthSession(Session(), pristine);
-  Configure(pristine);
+  SynthOptions options = testing::SmallSessionOptions();
+  options.calibration_frames = 20;  // capture calibrates from a ChArUco take
+  RunSynthSession(options, pristine);
+  testing::AppendSmallStageOptions(pristine, /*check_rig=*/true);
   const std::string s = dir.File("s");
   std::string out;
 

@@ -36,15 +36,6 @@ void Write(const std::string& path, const std::string& text) {
   std::ofstream(path) << text;
 }
 
-std::set<std::string> Entries(const std::string& folder) {
-  std::set<std::string> names;
-  std::error_code ec;
-  for (const auto& e : fs::directory_iterator(folder, ec)) {
-    names.insert(e.path().filename().string());
-  }
-  return names;
-}
-
 // Every file under `folder` with its content, to prove that nothing changed.
 std::map<std::string, std::string> Snapshot(const std::string& folder) {
   std::map<std::string, std::string> files;
@@ -112,7 +103,7 @@ TEST_F(OutputSafetyCli, OutIntoAFolderOfTheUsersIsRefusedAndNothingIsLost) {
   ASSERT_EQ(RunFacecap("export " + session_ + " --format pc2 -q --out " + dir_.File("mine"), &out_),
             0)
       << out_;
-  EXPECT_EQ(Entries(dir_.File("mine")),
+  EXPECT_EQ(testing::FolderEntries(dir_.File("mine")),
             (std::set<std::string>{".facecap-output", "sequence.pc2", "sequence.ply"}));
 }
 
@@ -155,7 +146,8 @@ TEST_F(OutputSafetyCli, SynthOverwriteRefusesAFolderItDidNotMake) {
   ASSERT_EQ(RunFacecap(synth + dir_.File("made"), &out_), 0) << out_;
   ASSERT_EQ(RunFacecap(synth + dir_.File("made") + " --overwrite", &out_), 0) << out_;
   EXPECT_TRUE(fs::exists(dir_.File("made/session.yaml")));
-  EXPECT_EQ(Entries(dir_.path()), (std::set<std::string>{"decoy", "home", "made", "s", "tiny.yaml"}));
+  EXPECT_EQ(testing::FolderEntries(dir_.path()),
+            (std::set<std::string>{"decoy", "home", "made", "s", "tiny.yaml"}));
 }
 
 // Issue 16 case 2: on a full disk curvature printed "wrote" for a third of the file, landmarks
@@ -198,13 +190,13 @@ class FullDiskCli : public OutputSafetyCli {
 };
 
 TEST_F(FullDiskCli, EveryWriteFailsWithTheReasonAndLeavesNothing) {
-  const std::set<std::string> before = Entries(folder_);
+  const std::set<std::string> before = testing::FolderEntries(folder_);
   ExpectDiskError("curvature " + face_ + " --mm-per-unit 1 --out " + folder_ + "/c.ply");
   ExpectDiskError("landmarks --mesh " + face_ + " --out " + folder_ + "/lm.json");
   ExpectDiskError("export " + session_ + " --format ply,pc2,c3d --out " + folder_ + "/e");
   ExpectDiskError("select --sequence " + face_ + " --mm-per-unit 1 --points 40 --out " + folder_ +
                   "/sel");
-  EXPECT_EQ(Entries(folder_), before);  // no partial output under any name
+  EXPECT_EQ(testing::FolderEntries(folder_), before);  // no partial output under any name
 }
 
 // Issue 16 case 7: `facecap select s --points 300` during `facecap run s` swapped select's

@@ -20,52 +20,13 @@
 #include "capture/session.h"
 #include "capture/synth_session.h"
 #include "tests/support/session_text.h"
+#include "tests/support/small_session.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {
 namespace {
 
 namespace fs = std::filesystem;
-
-SynthOptions Session() {
-  SynthOptions o;
-  o.vertices = 8000;
-  o.texture_size = 1024;
-  o.supersample = 1;
-  o.frames = 6;
-  o.timeline_yaml =
-      "frames: 6\n"
-      "keyframes:\n"
-      "  - {frame: 0, field: jaw_drop, weight: 0}\n"
-      "  - {frame: 5, field: jaw_drop, weight: 0.3}\n"
-      "  - {frame: 0, field: lip_corner_puller_left, weight: 0}\n"
-      "  - {frame: 5, field: lip_corner_puller_left, weight: 0.5}\n";
-  o.heldout_frames = 0;
-  o.calibration_frames = 0;  // no calibration take: session.yaml gives the true rig
-  o.lead_in_frames = 5;
-  o.flash_frame = 3;
-  o.max_offset_frames = 2;
-  o.seed = 5;
-  return o;
-}
-
-// Small stage options (synth wrote the session blocks, with the true rig as calibration.rig).
-void Configure(const std::string& session) {
-  std::string text = testing::ReadText(session + "/session.yaml");
-  text +=
-      "reconstruct:\n"
-      "  check_rig: false\n"
-      "  cleanup: {target_vertices: 6000}\n"
-      "  tracking: {flow_preset: medium}\n"
-      "landmarks:\n"
-      "  frames: 3\n"
-      "  mesh_only_check: false\n"
-      "animate:\n"
-      "  k: 1\n"  // 3k + 1 = 4 of the 6 frames
-      "select:\n"
-      "  selection: {num_points: 60}\n";
-  std::ofstream(session + "/session.yaml") << text;
-}
 
 int Facecap(const std::string& args, std::string* out) {
   const int code = testing::RunFacecap(args, out);
@@ -82,8 +43,8 @@ std::string Status(const std::string& output, const std::string& stage) {
 TEST(RunCommand, ChainResumeConfigAndReport) {
   testing::TempDir dir;
   const std::string s = dir.File("s");
-  RunSynthSession(Session(), s);
-  Configure(s);
+  RunSynthSession(testing::SmallSessionOptions(), s);
+  testing::AppendSmallStageOptions(s, /*check_rig=*/false);
   std::string out;
 
   {

@@ -24,12 +24,6 @@ namespace fs = std::filesystem;
 using testing::ReadText;
 using testing::TempDir;
 
-std::set<std::string> Entries(const std::string& folder) {
-  std::set<std::string> names;
-  for (const auto& e : fs::directory_iterator(folder)) names.insert(e.path().filename().string());
-  return names;
-}
-
 TEST(AtomicFile, WritesThroughTheStreamAndRenamesOnCommit) {
   TempDir dir;
   {
@@ -40,7 +34,7 @@ TEST(AtomicFile, WritesThroughTheStreamAndRenamesOnCommit) {
     file.Commit();
   }
   EXPECT_EQ(ReadText(dir.File("a.txt")), "hello 42!");
-  EXPECT_EQ(Entries(dir.path()), std::set<std::string>{"a.txt"});
+  EXPECT_EQ(testing::FolderEntries(dir.path()), std::set<std::string>{"a.txt"});
 }
 
 TEST(AtomicFile, WithoutCommitNothingIsLeftAndTheOldFileStays) {
@@ -51,7 +45,7 @@ TEST(AtomicFile, WithoutCommitNothingIsLeftAndTheOldFileStays) {
     file.stream() << "new";
   }
   EXPECT_EQ(ReadText(dir.File("a.txt")), "old");
-  EXPECT_EQ(Entries(dir.path()), std::set<std::string>{"a.txt"});
+  EXPECT_EQ(testing::FolderEntries(dir.path()), std::set<std::string>{"a.txt"});
   EXPECT_THROW(
       WriteAtomically(dir.File("a.txt"), [](std::ostream& out) {
         out << "half";
@@ -59,7 +53,7 @@ TEST(AtomicFile, WithoutCommitNothingIsLeftAndTheOldFileStays) {
       }),
       IoError);
   EXPECT_EQ(ReadText(dir.File("a.txt")), "old");
-  EXPECT_EQ(Entries(dir.path()), std::set<std::string>{"a.txt"});
+  EXPECT_EQ(testing::FolderEntries(dir.path()), std::set<std::string>{"a.txt"});
 }
 
 TEST(AtomicFile, LargeWritesArriveWhole) {
@@ -90,7 +84,7 @@ TEST(AtomicFile, AFailedWriteIsAnErrorWithTheOsReasonAndLeavesNothing) {
     }
   }
   EXPECT_EQ(ReadText(dir.File("a.bin")), "old");
-  EXPECT_EQ(Entries(dir.path()), std::set<std::string>{"a.bin"});
+  EXPECT_EQ(testing::FolderEntries(dir.path()), std::set<std::string>{"a.bin"});
 
   testing::SmallDisk disk(256 * 1024);
   if (!disk.ok()) GTEST_SKIP() << "this machine does not allow mounting a tmpfs";
@@ -101,7 +95,7 @@ TEST(AtomicFile, AFailedWriteIsAnErrorWithTheOsReasonAndLeavesNothing) {
     EXPECT_NE(std::string(e.what()).find("No space left on device"), std::string::npos)
         << e.what();
   }
-  EXPECT_TRUE(Entries(disk.path()).empty());
+  EXPECT_TRUE(testing::FolderEntries(disk.path()).empty());
 }
 
 TEST(AtomicFile, AMissingFolderIsAnIoError) {
@@ -134,7 +128,7 @@ TEST(AtomicFileViaPath, TheWritersFileIsSyncedAndRenamed) {
                                         throw IoError("the encoder failed");
                                       }),
                IoError);
-  EXPECT_EQ(Entries(dir.path()), std::set<std::string>{"v.avi"});
+  EXPECT_EQ(testing::FolderEntries(dir.path()), std::set<std::string>{"v.avi"});
 }
 
 // Issue 16 case 9: "video /dev/zero does not exist", "folder X does not exist" when X is a file.

@@ -46,12 +46,6 @@ OutputFolderOptions Export(bool force = false) {
   return o;
 }
 
-std::set<std::string> Entries(const std::string& folder) {
-  std::set<std::string> names;
-  for (const auto& e : fs::directory_iterator(folder)) names.insert(e.path().filename().string());
-  return names;
-}
-
 std::string Error(const std::function<void()>& f) {
   try {
     f();
@@ -69,16 +63,17 @@ TEST(OutputFolder, ANewFolderIsCreatedAndMarked) {
   EXPECT_TRUE(WrittenBy(dir.File("out"), "export"));
   EXPECT_TRUE(ForeignEntries(dir.File("out")).empty());
   // Nothing but the output beside it: no temporary or moved-aside folder.
-  EXPECT_EQ(Entries(dir.path()), std::set<std::string>{"out"});
+  EXPECT_EQ(testing::FolderEntries(dir.path()), std::set<std::string>{"out"});
 }
 
 TEST(OutputFolder, ItsOwnEarlierOutputIsReplacedWhole) {
   TempDir dir;
   Publish(dir.File("out"), Export(), {{"a.txt", "1"}, {"old.txt", "x"}, {"frames/0.txt", "0"}});
   Publish(dir.File("out"), Export(), {{"a.txt", "2"}});
-  EXPECT_EQ(Entries(dir.File("out")), (std::set<std::string>{".facecap-output", "a.txt"}));
+  EXPECT_EQ(testing::FolderEntries(dir.File("out")),
+            (std::set<std::string>{".facecap-output", "a.txt"}));
   EXPECT_EQ(ReadText(dir.File("out/a.txt")), "2");
-  EXPECT_EQ(Entries(dir.path()), std::set<std::string>{"out"});
+  EXPECT_EQ(testing::FolderEntries(dir.path()), std::set<std::string>{"out"});
 }
 
 TEST(OutputFolder, AnEmptyFolderIsAccepted) {
@@ -101,7 +96,8 @@ TEST(OutputFolder, AFolderWithOtherFilesIsRefusedAndKept) {
   EXPECT_EQ(ReadText(dir.File("decoy/keep.txt")), "mine");
   EXPECT_EQ(ReadText(dir.File("decoy/.ssh/id_ed25519")), "key");
   EXPECT_EQ(ReadText(dir.File("decoy/Documents/notes.txt")), "notes");
-  EXPECT_EQ(Entries(dir.path()), std::set<std::string>{"decoy"});  // no temporary folder either
+  EXPECT_EQ(testing::FolderEntries(dir.path()),
+            std::set<std::string>{"decoy"});  // no temporary folder either
 }
 
 TEST(OutputFolder, ForceWritesBesideOtherFilesAndNeverDeletesThem) {
@@ -114,9 +110,9 @@ TEST(OutputFolder, ForceWritesBesideOtherFilesAndNeverDeletesThem) {
   EXPECT_EQ(ReadText(dir.File("decoy/feature_points.c3d")), "c3d");
   // Again with fewer outputs: facecap's old ones go, the user's stay.
   Publish(dir.File("decoy"), Export(true), {{"sequence.pc2", "pc2"}});
-  EXPECT_EQ(Entries(dir.File("decoy")),
+  EXPECT_EQ(testing::FolderEntries(dir.File("decoy")),
             (std::set<std::string>{".facecap-output", "Documents", "keep.txt", "sequence.pc2"}));
-  EXPECT_EQ(Entries(dir.path()), std::set<std::string>{"decoy"});
+  EXPECT_EQ(testing::FolderEntries(dir.path()), std::set<std::string>{"decoy"});
 }
 
 TEST(OutputFolder, ForceNeverReplacesAFileItDidNotWrite) {
@@ -128,7 +124,7 @@ TEST(OutputFolder, ForceNeverReplacesAFileItDidNotWrite) {
   EXPECT_NE(message.find("feature_points.c3d"), std::string::npos) << message;
   EXPECT_EQ(ReadText(dir.File("decoy/feature_points.c3d")), "the user's own c3d");
   EXPECT_FALSE(fs::exists(dir.File("decoy/x.pc2")));  // refused before anything moved
-  EXPECT_EQ(Entries(dir.path()), std::set<std::string>{"decoy"});
+  EXPECT_EQ(testing::FolderEntries(dir.path()), std::set<std::string>{"decoy"});
 }
 
 // Issue 16 case 1: `--out s` replaced a whole session with one .c3d.
@@ -139,7 +135,7 @@ TEST(OutputFolder, ASessionFolderIsRefusedEvenWithForce) {
     const std::string message = Error([&] { StagingFolder out(dir.File("s"), Export(force)); });
     EXPECT_NE(message.find("is a session folder"), std::string::npos) << message;
   }
-  EXPECT_EQ(Entries(dir.File("s")), std::set<std::string>{"session.yaml"});
+  EXPECT_EQ(testing::FolderEntries(dir.File("s")), std::set<std::string>{"session.yaml"});
 }
 
 // Issue 16 case 1: `facecap animate s --out s/reconstruct` overwrote its own input.
@@ -211,7 +207,7 @@ TEST(OutputFolder, WithoutCommitNothingIsLeft) {
     WriteTextAtomically(out.File("a.txt"), "2");
   }  // an exception on the way
   EXPECT_EQ(ReadText(dir.File("out/a.txt")), "1");
-  EXPECT_EQ(Entries(dir.path()), std::set<std::string>{"out"});
+  EXPECT_EQ(testing::FolderEntries(dir.path()), std::set<std::string>{"out"});
 }
 
 TEST(OutputFolder, AFileAddedWhileTheCommandRanStopsTheReplacement) {
@@ -246,8 +242,8 @@ TEST(OutputFolder, NestedOutputsAndBookkeepingCountAsFacecaps) {
   Write(dir.File("s/videos/extra.avi"), "mine");
   EXPECT_EQ(ForeignEntries(dir.File("s")), std::vector<std::string>{"videos/extra.avi"});
   EXPECT_FALSE(RemoveFacecapOutput(dir.File("s")));
-  EXPECT_EQ(Entries(dir.File("s")), (std::set<std::string>{"videos"}));
-  EXPECT_EQ(Entries(dir.File("s/videos")), (std::set<std::string>{"extra.avi"}));
+  EXPECT_EQ(testing::FolderEntries(dir.File("s")), (std::set<std::string>{"videos"}));
+  EXPECT_EQ(testing::FolderEntries(dir.File("s/videos")), (std::set<std::string>{"extra.avi"}));
 }
 
 TEST(OutputFolder, AnOutputFromBeforeMarkersIsRecognisedByItsFingerprint) {

@@ -28,6 +28,16 @@ TempDir::~TempDir() {
 
 std::string TempDir::File(const std::string& name) const { return path_ + "/" + name; }
 
+std::set<std::string> FolderEntries(const std::string& folder) {
+  std::set<std::string> names;
+  std::error_code ec;
+  for (std::filesystem::directory_iterator it(folder, ec), end; !ec && it != end;
+       it.increment(ec)) {
+    names.insert(it->path().filename().string());
+  }
+  return names;
+}
+
 std::string FacecapBinary() {
   const char* other = std::getenv("FACECAP_TEST_BINARY");
   return other != nullptr && *other != '\0' ? other : FACECAP_BINARY;

@@ -1,6 +1,7 @@
 // A fresh temporary folder per test, removed afterwards.
 #pragma once
 
+#include <set>
 #include <string>
 
 namespace facecap::testing {
@@ -18,6 +19,10 @@ class TempDir {
  private:
   std::string path_;
 };
+
+// The names of a folder's entries (empty when it cannot be listed): to prove that nothing was
+// left behind or lost.
+std::set<std::string> FolderEntries(const std::string& folder);
 
 // Runs the facecap binary with arguments (a shell command line); returns the exit code and
 // fills `output` with stdout and stderr combined.
