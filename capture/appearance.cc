@@ -74,6 +74,13 @@ struct Canvas {
     float* p = At(x, y);
     for (int c = 0; c < 3; ++c) p[c] = static_cast<float>(p[c] * factor);
   }
+  // Darkens by `darkness` weighted per channel (1 - darkness * tint[c]).
+  void ScaleRgb(int x, int y, double darkness, const Eigen::Vector3d& tint) {
+    float* p = At(x, y);
+    for (int c = 0; c < 3; ++c) {
+      p[c] = static_cast<float>(p[c] * std::max(0.0, 1.0 - darkness * tint[c]));
+    }
+  }
 };
 
 // A patch of the face with an affine map between surface millimetres (coordinates in the patch's
@@ -395,13 +402,29 @@ struct ExcludedTriangle {
 
 // Speckle and pores: dots on the surface, placed per canonical triangle by area and drawn as
 // round on the surface through the triangle's own affine map to UV.
+struct DotStyle {
+  double diameter_min = 0.0, diameter_max = 0.0;  // mm on the surface
+  double density = 0.0;                           // dots per mm^2
+  double darkness_min = 0.0, darkness_max = 0.0;  // the skin is scaled by 1 - darkness
+  double softness_mm = 0.1;                       // width of the dot's edge
+  // Per-channel weight of the darkness (R, G, B): 1, 1, 1 = grey; freckles darken blue most.
+  Eigen::Vector3d tint = Eigen::Vector3d::Ones();
+  // The dot's darkness on the lips, relative (0.5 = half strength, 0 = none).
+  double on_lips = 0.5;
+  // Per canonical triangle, a density factor in [0, 1] (empty = 1 everywhere).
+  std::vector<double> triangle_weight;
+};
+
 void PaintDots(Canvas& canvas, const CanonicalFace& face, const PositionsD& positions,
                const Triangles& triangles, const std::vector<ExcludedTriangle>& excluded,
-               const Region& lips, double diameter_min, double diameter_max, double density,
-               double darkness_min, double darkness_max, double softness_mm, std::mt19937& random) {
+               const Region& lips, const DotStyle& style, std::mt19937& random) {
   const auto& uv = face.uv;
+  const double diameter_min = style.diameter_min, diameter_max = style.diameter_max;
+  const double softness_mm = style.softness_mm;
   for (Eigen::Index f = 0; f < triangles.rows(); ++f) {
     if (excluded[f].eye || excluded[f].mouth) continue;
+    const double weight = style.triangle_weight.empty() ? 1.0 : style.triangle_weight[f];
+    if (!(weight > 0.0)) continue;
     const Eigen::Vector3d p0 = positions.row(triangles(f, 0)).transpose();
     const Eigen::Vector3d p1 = positions.row(triangles(f, 1)).transpose();
     const Eigen::Vector3d p2 = positions.row(triangles(f, 2)).transpose();
@@ -421,7 +444,7 @@ void PaintDots(Canvas& canvas, const CanonicalFace& face, const PositionsD& posi
     if (std::abs(T.determinant()) < 1e-12) continue;  // degenerate in UV
     const Eigen::Matrix2d A = T * Q.inverse();        // mm -> uv
     const Eigen::Matrix2d A_inv = A.inverse();
-    const int count = Poisson(random, area * density);
+    const int count = Poisson(random, area * style.density * weight);
     for (int k = 0; k < count; ++k) {
       double a = Uniform01(random), b = Uniform01(random);
       if (a + b > 1.0) {
@@ -430,12 +453,13 @@ void PaintDots(Canvas& canvas, const CanonicalFace& face, const PositionsD& posi
       }
       const Eigen::Vector2d centre = t0 + a * T.col(0) + b * T.col(1);
       const double radius = 0.5 * Uniform(random, diameter_min, diameter_max);
-      double darkness = Uniform(random, darkness_min, darkness_max);
-      // Half strength on the lips.
+      double darkness = Uniform(random, style.darkness_min, style.darkness_max);
+      // Weaker (by default half strength) on the lips.
       if (centre.x() * canvas.size >= lips.x0 && centre.x() * canvas.size <= lips.x1 &&
           centre.y() * canvas.size >= lips.y0 && centre.y() * canvas.size <= lips.y1) {
-        darkness *= 1.0 - 0.5 * lips.Coverage(lips.patch.ToMm(centre), 1.0);
+        darkness *= 1.0 - (1.0 - style.on_lips) * lips.Coverage(lips.patch.ToMm(centre), 1.0);
       }
+      if (!(darkness > 0.0)) continue;
       const double reach = (radius + softness_mm) * A.norm();
       const int x0 = std::max(0, static_cast<int>(std::floor((centre.x() - reach) * canvas.size)));
       const int x1 = std::min(canvas.size - 1,
@@ -447,11 +471,106 @@ void PaintDots(Canvas& canvas, const CanonicalFace& face, const PositionsD& posi
         for (int x = x0; x <= x1; ++x) {
           const double d = (A_inv * (canvas.TexelUv(x, y) - centre)).norm();
           const double alpha = std::clamp((radius - d) / softness_mm + 0.5, 0.0, 1.0);
-          if (alpha > 0.0) canvas.Scale(x, y, 1.0 - darkness * alpha);
+          if (alpha > 0.0) canvas.ScaleRgb(x, y, darkness * alpha, style.tint);
         }
       }
     }
   }
+}
+
+// About 216 mm of the canonical face per unit of UV (the texture spans the face's width).
+constexpr double kMmPerUv = 216.0;
+
+// Smooth 2D value noise in [-1, 1]: hashed lattice values, bilinear with smoothstep.
+double ValueNoise2(double x, double y, uint32_t seed) {
+  const double fx = std::floor(x), fy = std::floor(y);
+  const double tx = x - fx, ty = y - fy;
+  const double sx = tx * tx * (3.0 - 2.0 * tx), sy = ty * ty * (3.0 - 2.0 * ty);
+  const auto ix = static_cast<uint32_t>(static_cast<int64_t>(fx));
+  const auto iy = static_cast<uint32_t>(static_cast<int64_t>(fy));
+  auto lattice = [&](uint32_t a, uint32_t b) {
+    const uint64_t h = SplitMix64((static_cast<uint64_t>(a) << 32 | b) ^ SplitMix64(seed));
+    return static_cast<double>(h >> 11) / static_cast<double>(uint64_t{1} << 52) - 1.0;
+  };
+  const double v00 = lattice(ix, iy), v10 = lattice(ix + 1, iy);
+  const double v01 = lattice(ix, iy + 1), v11 = lattice(ix + 1, iy + 1);
+  return (1 - sy) * ((1 - sx) * v00 + sx * v10) + sy * ((1 - sx) * v01 + sx * v11);
+}
+
+// Mottling: the albedo times 1 + amplitude * n, n a sum of three octaves of value noise with
+// lattice spacings of 5, 2 and 0.8 mm on the face (n within about +-1), a little stronger in
+// red and green (pigment and blood) than in blue.
+void Mottle(Canvas& canvas, double amplitude, uint32_t seed) {
+  const double texels_per_mm = canvas.size / kMmPerUv;
+  const double spacings_mm[3] = {5.0, 2.0, 0.8};
+  const double weights[3] = {0.5, 0.3, 0.2};
+  tbb::parallel_for(0, canvas.size, [&](int y) {
+    for (int x = 0; x < canvas.size; ++x) {
+      double n = 0.0;
+      for (int k = 0; k < 3; ++k) {
+        const double scale = 1.0 / (spacings_mm[k] * texels_per_mm);
+        n += weights[k] * ValueNoise2(x * scale, y * scale, seed * 7919u + 101u * (k + 1));
+      }
+      const double f = amplitude * std::clamp(1.6 * n, -1.0, 1.0);
+      float* p = canvas.At(x, y);
+      p[0] = static_cast<float>(p[0] * std::max(0.0, 1.0 + f));
+      p[1] = static_cast<float>(p[1] * std::max(0.0, 1.0 + 0.9 * f));
+      p[2] = static_cast<float>(p[2] * std::max(0.0, 1.0 + 0.6 * f));
+    }
+  });
+}
+
+// The beard area per canonical triangle, a density factor in [0, 1]: below the nose (from 4 mm
+// under the subnasale, full at 8 mm), fading out towards the ears beyond 55 mm from the
+// mid-line.
+std::vector<double> BeardWeights(const PositionsD& positions, const Triangles& triangles) {
+  constexpr int kSubnasale = 2;
+  const double top = positions(kSubnasale, 1) - 4.0;
+  std::vector<double> weights(triangles.rows(), 0.0);
+  for (Eigen::Index f = 0; f < triangles.rows(); ++f) {
+    const Eigen::Vector3d c = (positions.row(triangles(f, 0)) + positions.row(triangles(f, 1)) +
+                               positions.row(triangles(f, 2))).transpose() / 3.0;
+    const double below = Smoothstep(0.0, 4.0, top - c.y());
+    const double inward = 1.0 - Smoothstep(55.0, 70.0, std::abs(c.x()));
+    weights[f] = below * inward;
+  }
+  return weights;
+}
+
+// Mixes every texel with its Gaussian blur of `sigma_texels` by `mix` (separable, clamp-to-edge).
+void SoftenCanvas(Canvas& canvas, double sigma_texels, double mix) {
+  const int radius = std::max(1, static_cast<int>(std::ceil(3.0 * sigma_texels)));
+  std::vector<float> kernel(2 * radius + 1);
+  double sum = 0.0;
+  for (int k = -radius; k <= radius; ++k) {
+    kernel[k + radius] = static_cast<float>(std::exp(-0.5 * k * k / (sigma_texels * sigma_texels)));
+    sum += kernel[k + radius];
+  }
+  for (float& k : kernel) k = static_cast<float>(k / sum);
+  const int n = canvas.size;
+  std::vector<float> rows(canvas.rgb.size());
+  tbb::parallel_for(0, n, [&](int y) {
+    for (int x = 0; x < n; ++x) {
+      float acc[3] = {0, 0, 0};
+      for (int k = -radius; k <= radius; ++k) {
+        const float* p = canvas.At(std::clamp(x + k, 0, n - 1), y);
+        for (int c = 0; c < 3; ++c) acc[c] += kernel[k + radius] * p[c];
+      }
+      for (int c = 0; c < 3; ++c) rows[(static_cast<size_t>(y) * n + x) * 3 + c] = acc[c];
+    }
+  });
+  const float m = static_cast<float>(mix);
+  tbb::parallel_for(0, n, [&](int y) {
+    for (int x = 0; x < n; ++x) {
+      float acc[3] = {0, 0, 0};
+      for (int k = -radius; k <= radius; ++k) {
+        const float* p = &rows[(static_cast<size_t>(std::clamp(y + k, 0, n - 1)) * n + x) * 3];
+        for (int c = 0; c < 3; ++c) acc[c] += kernel[k + radius] * p[c];
+      }
+      float* out = canvas.At(x, y);
+      for (int c = 0; c < 3; ++c) out[c] += m * (acc[c] - out[c]);
+    }
+  });
 }
 
 void PaintEye(Canvas& canvas, const PositionsD& positions,
@@ -537,6 +656,12 @@ void FaceTextureOptions::Check() const {
   in_range("pore_diameter_mm", pore_diameter_mm, 0.01, 5.0);
   in_range("pores_per_mm2", pores_per_mm2, 0.0, 50.0);
   in_range("pore_darkness", pore_darkness, 0.0, 1.0);
+  in_range("mottle", mottle, 0.0, 0.5);
+  in_range("freckles_per_cm2", freckles_per_cm2, 0.0, 50.0);
+  in_range("freckle_darkness", freckle_darkness, 0.0, 1.0);
+  in_range("stubble_per_mm2", stubble_per_mm2, 0.0, 20.0);
+  in_range("subsurface_mm", subsurface_mm, 0.0, 2.0);
+  in_range("subsurface_mix", subsurface_mix, 0.0, 1.0);
 }
 
 Image MakeFaceTexture(const CanonicalFace& face, const FaceTextureOptions& options) {
@@ -558,6 +683,7 @@ Image MakeFaceTexture(const CanonicalFace& face, const FaceTextureOptions& optio
   canvas.rgb.assign(static_cast<size_t>(canvas.size) * canvas.size * 3, 0.0f);
 
   PaintSkin(canvas, face.uv, options, random);
+  if (options.mottle > 0.0) Mottle(canvas, options.mottle, options.seed);
   PaintBrow(canvas, positions, face.uv, kRightBrowLower, kRightBrowUpper, random);
   PaintBrow(canvas, positions, face.uv, kLeftBrowLower, kLeftBrowUpper, random);
   PaintLips(canvas, positions, face.uv);
@@ -581,13 +707,56 @@ Image MakeFaceTexture(const CanonicalFace& face, const FaceTextureOptions& optio
   // Mean dot area for diameters uniform in [d0, d1]: pi / 4 * E[d^2], E[d^2] = d0^2 + d0 (d1 - d0)
   // + (d1 - d0)^2 / 3 (which is also right for d0 == d1).
   const double mean_area = kPi / 4.0 * (d0 * d0 + d0 * (d1 - d0) + (d1 - d0) * (d1 - d0) / 3.0);
-  PaintDots(canvas, face, positions, triangles, excluded, lips, d0, d1,
-            options.speckle_coverage / mean_area, options.speckle_darkness_min,
-            options.speckle_darkness_max, 0.12, random);
+  DotStyle speckle;
+  speckle.diameter_min = d0;
+  speckle.diameter_max = d1;
+  speckle.density = options.speckle_coverage / mean_area;
+  speckle.darkness_min = options.speckle_darkness_min;
+  speckle.darkness_max = options.speckle_darkness_max;
+  speckle.softness_mm = 0.12;
+  PaintDots(canvas, face, positions, triangles, excluded, lips, speckle, random);
   if (options.pores_per_mm2 > 0.0 && options.pore_darkness > 0.0) {
-    PaintDots(canvas, face, positions, triangles, excluded, lips, 0.6 * options.pore_diameter_mm,
-              1.4 * options.pore_diameter_mm, options.pores_per_mm2, 0.5 * options.pore_darkness,
-              options.pore_darkness, 0.05, random);
+    DotStyle pores;
+    pores.diameter_min = 0.6 * options.pore_diameter_mm;
+    pores.diameter_max = 1.4 * options.pore_diameter_mm;
+    pores.density = options.pores_per_mm2;
+    pores.darkness_min = 0.5 * options.pore_darkness;
+    pores.darkness_max = options.pore_darkness;
+    // Edges no softer than a third of the dot (the smallest pores stay dots, not haze).
+    pores.softness_mm = std::min(0.05, 0.2 * options.pore_diameter_mm);
+    PaintDots(canvas, face, positions, triangles, excluded, lips, pores, random);
+  }
+  // The natural-skin detail draws from generators of its own, so that the speckled texture
+  // stays the same whatever these options are.
+  if (options.freckles_per_cm2 > 0.0 && options.freckle_darkness > 0.0) {
+    std::mt19937 freckle_random(options.seed * 2654435761u + 17u);
+    DotStyle freckles;
+    freckles.diameter_min = 1.0;
+    freckles.diameter_max = 3.0;
+    freckles.density = options.freckles_per_cm2 / 100.0;
+    freckles.darkness_min = 0.3 * options.freckle_darkness;
+    freckles.darkness_max = options.freckle_darkness;
+    freckles.softness_mm = 0.4;
+    freckles.tint = Eigen::Vector3d(0.55, 0.85, 1.0);
+    freckles.on_lips = 0.0;
+    PaintDots(canvas, face, positions, triangles, excluded, lips, freckles, freckle_random);
+  }
+  if (options.stubble_per_mm2 > 0.0) {
+    std::mt19937 stubble_random(options.seed * 2654435761u + 29u);
+    DotStyle stubble;
+    stubble.diameter_min = 0.08;
+    stubble.diameter_max = 0.16;
+    stubble.density = options.stubble_per_mm2;
+    stubble.darkness_min = 0.45;
+    stubble.darkness_max = 0.8;
+    stubble.softness_mm = 0.03;
+    stubble.tint = Eigen::Vector3d(0.95, 1.0, 1.0);
+    stubble.on_lips = 0.0;
+    stubble.triangle_weight = BeardWeights(positions, triangles);
+    PaintDots(canvas, face, positions, triangles, excluded, lips, stubble, stubble_random);
+  }
+  if (options.subsurface_mm > 0.0 && options.subsurface_mix > 0.0) {
+    SoftenCanvas(canvas, options.subsurface_mm * canvas.size / kMmPerUv, options.subsurface_mix);
   }
   PaintEye(canvas, positions, face.uv, kRightEyeUpper, kRightEyeLower, kRightEyeUpperMid,
            kRightEyeLowerMid, false, random);
@@ -639,11 +808,32 @@ void SensorOptions::Check() const {
     throw InvalidInput("sensor option noise_sigma must be non-negative and finite, got " +
                        FormatNumber(noise_sigma));
   }
+  if (!white_balance.allFinite() || !(white_balance.minCoeff() > 0.0)) {
+    throw InvalidInput("sensor option white_balance must be three positive, finite gains");
+  }
 }
 
 uint64_t NoiseSeed(uint32_t session_seed, int camera, int frame) {
   return SplitMix64(SplitMix64(SplitMix64(session_seed) ^ static_cast<uint64_t>(camera)) ^
                     static_cast<uint64_t>(static_cast<uint32_t>(frame)));
+}
+
+std::vector<Eigen::Vector3d> MakeWhiteBalanceGains(int camera_count, double max_stops,
+                                                   uint32_t seed) {
+  if (camera_count < 0) {
+    throw InvalidInput("camera count must not be negative, got " + std::to_string(camera_count));
+  }
+  if (!(max_stops >= 0.0 && max_stops <= 1.0)) {
+    throw InvalidInput("white balance max_stops must be in [0, 1], got " + FormatNumber(max_stops));
+  }
+  std::mt19937 random(seed * 2246822519u + 3u);
+  std::vector<Eigen::Vector3d> gains;
+  for (int i = 0; i < camera_count; ++i) {
+    const double red = Uniform(random, -max_stops, max_stops);
+    const double blue = Uniform(random, -max_stops, max_stops);
+    gains.emplace_back(std::pow(2.0, red), 1.0, std::pow(2.0, blue));
+  }
+  return gains;
 }
 
 std::vector<double> MakeExposureGains(int camera_count, double max_stops, uint32_t seed) {

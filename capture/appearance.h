@@ -35,10 +35,28 @@ struct FaceTextureOptions {
   double speckle_coverage = 0.35;
   double speckle_darkness_min = 0.35;
   double speckle_darkness_max = 0.8;
-  // Pores: much smaller, fainter dots (seen only by high-resolution cameras).
+  // Pores: much smaller, fainter dots (seen only by high-resolution cameras), diameters uniform
+  // in [0.6, 1.4] x pore_diameter_mm, darkness uniform in [0.5, 1] x pore_darkness.
   double pore_diameter_mm = 0.25;
   double pores_per_mm2 = 1.5;
   double pore_darkness = 0.12;
+  // Natural skin (issue 17; all off by default): what a face without make-up shows.
+  // Mottling: a multiplicative variation of the albedo at wavelengths of about 0.7 to 5 mm (the
+  // uneven pigmentation and small vessels a close-up shows), relative amplitude (0.05 = +-5 %).
+  double mottle = 0.0;
+  // Freckles: brown dots of 1 to 3 mm (darker in blue than in red), per cm^2 of skin, each
+  // darkening the skin by up to freckle_darkness; none on the lips.
+  double freckles_per_cm2 = 0.0;
+  double freckle_darkness = 0.3;
+  // Stubble: the cut ends of beard hairs, dark dots of 0.08 to 0.16 mm, per mm^2 of the beard
+  // area (below the nose and along the jaw; none on the lips).
+  double stubble_per_mm2 = 0.0;
+  // A subsurface-like softening of the painted detail: light entering skin leaves it a fraction
+  // of a millimetre away, which blurs pores and pigment. The albedo is mixed with its Gaussian
+  // blur of standard deviation subsurface_mm by subsurface_mix (0 = off). Applied to the skin,
+  // not to the eyes.
+  double subsurface_mm = 0.0;
+  double subsurface_mix = 0.5;
   // Seed of every random choice: the same options give the identical texture.
   uint32_t seed = 1;
 
@@ -92,6 +110,9 @@ struct SensorOptions {
   double noise_sigma = 0.0;
   // Seed of the noise; give every camera and frame its own (e.g. NoiseSeed).
   uint64_t noise_seed = 0;
+  // White balance: per-channel gains on linear light (R, G, B) after the exposure, as cameras
+  // whose white balance differs record the same scene (1, 1, 1 = neutral).
+  Eigen::Vector3d white_balance = Eigen::Vector3d::Ones();
 
   // Throws InvalidInput for a gain that is not positive and finite or a negative sigma.
   void Check() const;
@@ -99,6 +120,12 @@ struct SensorOptions {
 
 // A noise seed for one camera and frame of a session seed, so that frames differ.
 uint64_t NoiseSeed(uint32_t session_seed, int camera, int frame);
+
+// Per-camera white-balance gains: each camera's red and blue gains relative to green are 2^e
+// with e uniform in [-max_stops, max_stops] (green 1), deterministic in the seed. Throws
+// InvalidInput for a negative count or max_stops outside [0, 1].
+std::vector<Eigen::Vector3d> MakeWhiteBalanceGains(int camera_count, double max_stops,
+                                                   uint32_t seed = 1);
 
 // Per-camera exposure gains, as unequal cameras in a real rig have: 2^e with e uniform in
 // [-max_stops, max_stops], deterministic in the seed. Throws InvalidInput for a negative count or

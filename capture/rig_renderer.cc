@@ -114,8 +114,83 @@ struct ProjectedVertex {
   float uw, vw;    // u / z, v / z
   float front[3];  // irradiance of the front side / z
   float back[3];   // irradiance of the back side / z
+  float spec[3];   // specular radiance (front side) / z
   bool valid;
 };
+
+// Per vertex, the visibility in [0, 1] of a directional light (towards `to_light`): a shadow map
+// of the mesh seen from the light (orthographic, cells of `cell` mm, each holding the height
+// along the light of the nearest surface), a vertex counted lit in a cell when it lies within
+// `bias` of that surface, averaged over its 3 x 3 cells.
+std::vector<float> LightVisibility(const PositionsD& positions, const Triangles& triangles,
+                                   const Eigen::Vector3d& to_light, double cell, double bias) {
+  const Eigen::Vector3d d = to_light.normalized();
+  const Eigen::Vector3d helper =
+      std::abs(d.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d a = d.cross(helper).normalized();
+  const Eigen::Vector3d b = d.cross(a);
+  const Eigen::Index V = positions.rows();
+  Eigen::Matrix<double, Eigen::Dynamic, 3> q(V, 3);  // (grid x, grid y, height towards the light)
+  Eigen::Vector2d lo(kInf, kInf), hi(-kInf, -kInf);
+  for (Eigen::Index v = 0; v < V; ++v) {
+    const Eigen::Vector3d p = positions.row(v).transpose();
+    q(v, 0) = p.dot(a) / cell;
+    q(v, 1) = p.dot(b) / cell;
+    q(v, 2) = p.dot(d);
+    lo = lo.cwiseMin(q.row(v).head<2>().transpose());
+    hi = hi.cwiseMax(q.row(v).head<2>().transpose());
+  }
+  std::vector<float> visibility(V, 1.0f);
+  if (V == 0 || !(hi - lo).allFinite()) return visibility;
+  const int width = static_cast<int>(std::ceil(hi.x() - lo.x())) + 3;
+  const int height = static_cast<int>(std::ceil(hi.y() - lo.y())) + 3;
+  if (static_cast<double>(width) * height > 64e6) return visibility;  // a mesh far too large
+  for (Eigen::Index v = 0; v < V; ++v) {
+    q(v, 0) -= lo.x() - 1.0;
+    q(v, 1) -= lo.y() - 1.0;
+  }
+  std::vector<float> map(static_cast<size_t>(width) * height, -kInf);
+  for (Eigen::Index f = 0; f < triangles.rows(); ++f) {
+    const Eigen::Vector3d p0 = q.row(triangles(f, 0)).transpose();
+    const Eigen::Vector3d p1 = q.row(triangles(f, 1)).transpose();
+    const Eigen::Vector3d p2 = q.row(triangles(f, 2)).transpose();
+    const double det = (p1.x() - p0.x()) * (p2.y() - p0.y()) - (p2.x() - p0.x()) * (p1.y() - p0.y());
+    if (std::abs(det) < 1e-12) continue;
+    const int x0 = std::max(0, static_cast<int>(std::floor(std::min({p0.x(), p1.x(), p2.x()}))));
+    const int x1 = std::min(width - 1, static_cast<int>(std::ceil(std::max({p0.x(), p1.x(), p2.x()}))));
+    const int y0 = std::max(0, static_cast<int>(std::floor(std::min({p0.y(), p1.y(), p2.y()}))));
+    const int y1 = std::min(height - 1, static_cast<int>(std::ceil(std::max({p0.y(), p1.y(), p2.y()}))));
+    for (int y = y0; y <= y1; ++y) {
+      for (int x = x0; x <= x1; ++x) {
+        // The cell's centre, with a margin so that thin triangles still mark the cells they cross.
+        const double cx = x + 0.5, cy = y + 0.5;
+        const double l1 = ((cx - p0.x()) * (p2.y() - p0.y()) - (p2.x() - p0.x()) * (cy - p0.y())) / det;
+        const double l2 = ((p1.x() - p0.x()) * (cy - p0.y()) - (cx - p0.x()) * (p1.y() - p0.y())) / det;
+        const double l0 = 1.0 - l1 - l2;
+        constexpr double kMargin = -0.05;
+        if (l0 < kMargin || l1 < kMargin || l2 < kMargin) continue;
+        const float h = static_cast<float>(l0 * p0.z() + l1 * p1.z() + l2 * p2.z());
+        float& m = map[static_cast<size_t>(y) * width + x];
+        if (h > m) m = h;
+      }
+    }
+  }
+  for (Eigen::Index v = 0; v < V; ++v) {
+    const int cx = static_cast<int>(q(v, 0)), cy = static_cast<int>(q(v, 1));
+    int lit = 0, total = 0;
+    for (int dy = -1; dy <= 1; ++dy) {
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int x = cx + dx, y = cy + dy;
+        if (x < 0 || y < 0 || x >= width || y >= height) continue;
+        const float m = map[static_cast<size_t>(y) * width + x];
+        ++total;
+        if (!(m > q(v, 2) + bias)) ++lit;  // nothing (or only the vertex's own surface) above
+      }
+    }
+    visibility[v] = total > 0 ? static_cast<float>(lit) / static_cast<float>(total) : 1.0f;
+  }
+  return visibility;
+}
 
 // The canvas and work buffers of one render, reused between renders (see CanvasPool).
 struct Canvas {
@@ -250,6 +325,18 @@ void RigRenderOptions::Check() const {
   }
   if (!(backdrop_variation >= 0.0 && backdrop_variation <= 100.0)) {
     fail("backdrop_variation must be in [0, 100], got " + FormatNumber(backdrop_variation));
+  }
+  if (!(specular >= 0.0 && specular <= 1.0)) {
+    fail("specular must be in [0, 1], got " + FormatNumber(specular));
+  }
+  if (!(specular_exponent >= 1.0 && specular_exponent <= 10000.0)) {
+    fail("specular_exponent must be in [1, 10000], got " + FormatNumber(specular_exponent));
+  }
+  if (!(shadow_cell_mm >= 0.05 && shadow_cell_mm <= 10.0)) {
+    fail("shadow_cell_mm must be in [0.05, 10], got " + FormatNumber(shadow_cell_mm));
+  }
+  if (!(shadow_bias_mm >= 0.0 && shadow_bias_mm <= 20.0)) {
+    fail("shadow_bias_mm must be in [0, 20], got " + FormatNumber(shadow_bias_mm));
   }
   lighting.Check();
 }
@@ -409,6 +496,18 @@ RenderedFrame RigRenderer::Render(int camera_index, const TexturedMesh& mesh,
 
   // 1. Vertices into the canvas, with their irradiance.
   const Eigen::Index V = mesh.positions_mm.rows();
+  const std::vector<DirectionalLight>& lights = options_.lighting.lights;
+  std::vector<std::vector<float>> visibility;
+  if (options_.shadows) {
+    for (const DirectionalLight& light : lights) {
+      visibility.push_back(LightVisibility(mesh.positions_mm, mesh.triangles,
+                                           light.direction_to_light, options_.shadow_cell_mm,
+                                           options_.shadow_bias_mm));
+    }
+  }
+  const double specular = options_.specular, exponent = options_.specular_exponent;
+  const double lobe = specular * (exponent + 8.0) / (8.0 * 3.14159265358979323846);
+  const Eigen::Vector3d eye = camera.Center();
   std::unique_ptr<Canvas> canvas_holder = pool_->Acquire();
   Canvas& canvas = *canvas_holder;
   std::vector<ProjectedVertex>& vertices = canvas.vertices;
@@ -435,11 +534,30 @@ RenderedFrame RigRenderer::Render(int camera_index, const TexturedMesh& mesh,
           out.uw = static_cast<float>(mesh.uv(v, 0) * w);
           out.vw = static_cast<float>(mesh.uv(v, 1) * w);
           const Eigen::Vector3d n = normals.row(v).transpose();
-          const Eigen::Vector3d front = options_.lighting.Irradiance(n);
+          Eigen::Vector3d front, spec = Eigen::Vector3d::Zero();
+          if (visibility.empty() && specular == 0.0) {
+            front = options_.lighting.Irradiance(n);
+          } else {
+            front = options_.lighting.ambient;
+            const Eigen::Vector3d to_eye =
+                (eye - mesh.positions_mm.row(v).transpose()).normalized();
+            for (size_t l = 0; l < lights.size(); ++l) {
+              const Eigen::Vector3d to_light = lights[l].direction_to_light.normalized();
+              const double cosine = n.dot(to_light);
+              if (!(cosine > 0.0)) continue;
+              const double seen = visibility.empty() ? 1.0 : visibility[l][v];
+              front += seen * cosine * lights[l].irradiance;
+              if (specular > 0.0 && n.dot(to_eye) > 0.0) {
+                const double nh = std::max(0.0, n.dot((to_light + to_eye).normalized()));
+                spec += seen * lobe * std::pow(nh, exponent) * cosine * lights[l].irradiance;
+              }
+            }
+          }
           const Eigen::Vector3d back = two_sided ? options_.lighting.Irradiance(-n) : front;
           for (int c = 0; c < 3; ++c) {
             out.front[c] = static_cast<float>(front[c] * w);
             out.back[c] = static_cast<float>(back[c] * w);
+            out.spec[c] = static_cast<float>(spec[c] * w);
           }
         }
       });
@@ -546,6 +664,7 @@ RenderedFrame RigRenderer::Render(int camera_index, const TexturedMesh& mesh,
       const auto gv = gradient([](const ProjectedVertex* p) { return double(p->vw); });
       const float* irr[3];
       for (int i = 0; i < 3; ++i) irr[i] = back_facing ? v[i]->back : v[i]->front;
+      const bool shiny = specular > 0.0 && !back_facing;
 
       for (int row = r0; row <= r1; ++row) {
         // Multiplying by 2^kSubpixelBits, not shifting: a left shift of a negative value is
@@ -587,6 +706,10 @@ RenderedFrame RigRenderer::Render(int camera_index, const TexturedMesh& mesh,
           for (int c = 0; c < 3; ++c) {
             const double e_c = (l0 * irr[0][c] + l1 * irr[1][c] + l2 * irr[2][c]) * inv_w;
             out[c] = static_cast<float>(albedo[c] * e_c);
+            if (shiny) {
+              out[c] += static_cast<float>(
+                  (l0 * v[0]->spec[c] + l1 * v[1]->spec[c] + l2 * v[2]->spec[c]) * inv_w);
+            }
           }
         }
       }
@@ -602,6 +725,9 @@ RenderedFrame RigRenderer::Render(int camera_index, const TexturedMesh& mesh,
   frame.depth_mm.assign(static_cast<size_t>(W) * H, kNaNf);
   const auto& encode = LinearToSrgbTable();
   const float scale = static_cast<float>(sensor.exposure) / static_cast<float>(S * S);
+  const float balance[3] = {static_cast<float>(sensor.white_balance[0]),
+                            static_cast<float>(sensor.white_balance[1]),
+                            static_cast<float>(sensor.white_balance[2])};
   // Bilinear weights of the subpixel positions between the pixel's corners, and of its centre.
   std::vector<std::array<float, 4>> subpixels;
   for (int sb = 0; sb < S; ++sb) {
@@ -639,7 +765,7 @@ RenderedFrame RigRenderer::Render(int camera_index, const TexturedMesh& mesh,
         }
       }
       uint8_t* pixel = &frame.image.rgb[(static_cast<size_t>(j) * W + i) * 3];
-      for (int ch = 0; ch < 3; ++ch) pixel[ch] = Encode(sum[ch] * scale, encode);
+      for (int ch = 0; ch < 3; ++ch) pixel[ch] = Encode(sum[ch] * scale * balance[ch], encode);
 
       // Depth at the pixel's centre.
       const Eigen::Vector2f c = 0.25f * (m00 + m10 + m01 + m11);

@@ -1,8 +1,9 @@
 // The synthetic capture rig's renderer: a deterministic perspective CPU rasteriser that renders a
 // textured triangle mesh (the posed face, a calibration board) as a Camera of capture/camera_rig.h
 // records it: z-buffered, perspective-correct UVs with trilinear (mipmapped) texture sampling,
-// Lambert shading with interpolated vertex normals under fixed lights, supersampled
-// antialiasing, lens distortion, exposure and sensor noise, and a dark, faintly textured backdrop.
+// Lambert shading with interpolated vertex normals under fixed lights (optionally a specular
+// lobe and cast shadows), supersampled antialiasing, lens distortion, exposure, white balance and
+// sensor noise, and a dark, faintly textured backdrop.
 //
 // How: each frame is rasterised at `supersample` x the resolution with the pinhole K (no
 // distortion) onto a canvas large enough to hold every output pixel's undistorted position; each
@@ -75,6 +76,20 @@ struct RigRenderOptions {
   int supersample = 2;
   // The studio lights (world frame).
   Lighting lighting;
+  // Specular reflection (0 = off: Lambert only): per light a normalised Blinn-Phong lobe,
+  // specular * (m + 8) / (8 pi) * (n . h)^m * (n . l) * irradiance with m = specular_exponent,
+  // added to the diffuse light and not tinted by the albedo (skin reflects about 3-6 % at its
+  // surface, as a sheen). It depends on the viewpoint: each camera sees the highlights elsewhere.
+  // Evaluated per vertex (Gouraud), on front faces only.
+  double specular = 0.0;
+  double specular_exponent = 30.0;
+  // Cast shadows: each light's visibility per vertex from a shadow map of the mesh along the
+  // light (orthographic, square cells of shadow_cell_mm, a vertex lit where its depth is within
+  // shadow_bias_mm of the nearest surface, the fraction of its 3 x 3 cells that are lit, so
+  // shadow edges are about a cell soft). The ambient light is not shadowed.
+  bool shadows = false;
+  double shadow_cell_mm = 0.5;
+  double shadow_bias_mm = 1.0;
   // Triangles seen from behind are lit as if their normal faced the camera (open meshes show
   // their inside at grazing views); false = they are not drawn (back-face culling).
   bool two_sided = true;

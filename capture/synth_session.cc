@@ -98,6 +98,23 @@ void SynthOptions::Check() const {
           noise_sigma);
   Require(exposure_stops >= 0 && exposure_stops <= 3, "exposure_stops", "must be in [0, 3]",
           exposure_stops);
+  try {
+    skin.Check();
+  } catch (const InvalidInput& e) {
+    throw InvalidInput(std::string("synth option skin: ") + e.what());
+  }
+  Require(white_balance_stops >= 0 && white_balance_stops <= 1, "white_balance_stops",
+          "must be in [0, 1]", white_balance_stops);
+  if (lighting != "studio" && lighting != "key") {
+    throw InvalidInput("synth option lighting = '" + lighting + "': must be studio or key");
+  }
+  Require(specular >= 0 && specular <= 1, "specular", "must be in [0, 1]", specular);
+  Require(specular_exponent >= 1 && specular_exponent <= 10000, "specular_exponent",
+          "must be in [1, 10000]", specular_exponent);
+  Require(shutter >= 0 && shutter <= 1, "shutter", "must be in [0, 1] (a fraction of a frame)",
+          shutter);
+  Require(shutter_samples >= 2 && shutter_samples <= 32, "shutter_samples", "must be in [2, 32]",
+          shutter_samples);
   Require(calibration_frames >= 0 && calibration_frames <= 10000, "calibration_frames",
           "must be in [0, 10000]", calibration_frames);
   Require(lead_in_frames >= 0 && lead_in_frames <= 1000, "lead_in_frames", "must be in [0, 1000]",
@@ -191,14 +208,39 @@ SynthOptions LoadSynthConfig(const std::string& path, const SynthOptions& defaul
     r.Get(s, "rig", "k2_max", &o.rig.k2_max);
   }
   if (const YAML::Node s = root["render"]) {
-    r.CheckKeys(s, "render", {"supersample"});
+    r.CheckKeys(s, "render", {"supersample", "lighting", "specular", "specular_exponent",
+                              "shadows", "shutter", "shutter_samples"});
     r.Get(s, "render", "supersample", &o.supersample);
+    r.Get(s, "render", "lighting", &o.lighting);
+    r.Get(s, "render", "specular", &o.specular);
+    r.Get(s, "render", "specular_exponent", &o.specular_exponent);
+    r.Get(s, "render", "shadows", &o.shadows);
+    r.Get(s, "render", "shutter", &o.shutter);
+    r.Get(s, "render", "shutter_samples", &o.shutter_samples);
   }
   if (const YAML::Node s = root["appearance"]) {
-    r.CheckKeys(s, "appearance", {"texture_size", "noise_sigma", "exposure_stops"});
+    r.CheckKeys(s, "appearance",
+                {"texture_size", "noise_sigma", "exposure_stops", "white_balance_stops",
+                 "speckle_coverage", "speckle_diameter_min_mm", "speckle_diameter_max_mm",
+                 "pore_diameter_mm", "pores_per_mm2", "pore_darkness", "mottle",
+                 "freckles_per_cm2", "freckle_darkness", "stubble_per_mm2", "subsurface_mm",
+                 "subsurface_mix"});
     r.Get(s, "appearance", "texture_size", &o.texture_size);
     r.Get(s, "appearance", "noise_sigma", &o.noise_sigma);
     r.Get(s, "appearance", "exposure_stops", &o.exposure_stops);
+    r.Get(s, "appearance", "white_balance_stops", &o.white_balance_stops);
+    r.Get(s, "appearance", "speckle_coverage", &o.skin.speckle_coverage);
+    r.Get(s, "appearance", "speckle_diameter_min_mm", &o.skin.speckle_diameter_min_mm);
+    r.Get(s, "appearance", "speckle_diameter_max_mm", &o.skin.speckle_diameter_max_mm);
+    r.Get(s, "appearance", "pore_diameter_mm", &o.skin.pore_diameter_mm);
+    r.Get(s, "appearance", "pores_per_mm2", &o.skin.pores_per_mm2);
+    r.Get(s, "appearance", "pore_darkness", &o.skin.pore_darkness);
+    r.Get(s, "appearance", "mottle", &o.skin.mottle);
+    r.Get(s, "appearance", "freckles_per_cm2", &o.skin.freckles_per_cm2);
+    r.Get(s, "appearance", "freckle_darkness", &o.skin.freckle_darkness);
+    r.Get(s, "appearance", "stubble_per_mm2", &o.skin.stubble_per_mm2);
+    r.Get(s, "appearance", "subsurface_mm", &o.skin.subsurface_mm);
+    r.Get(s, "appearance", "subsurface_mix", &o.skin.subsurface_mix);
   }
   if (const YAML::Node s = root["calibration"]) {
     r.CheckKeys(s, "calibration",
@@ -403,19 +445,63 @@ void WriteSessionYaml(const std::string& path, const SynthOptions& o, const Came
   WriteTextAtomically(path, std::string(e.c_str()) + "\n");
 }
 
+// The lighting of `lighting: key`: a strong key light from the face's upper right (the viewer's
+// upper left), a weak cool fill from the other side and little ambient light.
+Lighting KeyLighting() {
+  Lighting l;
+  l.lights = {{Eigen::Vector3d(-0.65, 0.55, 0.75), Eigen::Vector3d(0.95, 0.92, 0.86)},
+              {Eigen::Vector3d(0.8, 0.0, 0.6), Eigen::Vector3d(0.16, 0.17, 0.19)}};
+  l.ambient = Eigen::Vector3d(0.08, 0.08, 0.085);
+  return l;
+}
+
+// The average of `meshes` rendered by camera c (motion blur: the poses the face takes while the
+// shutter is open), averaged in linear light; one mesh = a plain render.
+Image RenderExposure(const RigRenderer& renderer, int c, const std::vector<TexturedMesh>& meshes,
+                     const Texture& texture, const SensorOptions& sensor) {
+  SensorOptions clean = sensor;
+  clean.noise_sigma = 0.0;
+  if (meshes.size() == 1) {
+    Image image = renderer.Render(c, meshes[0], texture, clean).image;
+    AddSensorNoise(image, sensor.noise_sigma, sensor.noise_seed);
+    return image;
+  }
+  std::vector<float> sum;
+  Image out;
+  for (const TexturedMesh& mesh : meshes) {
+    const Image image = renderer.Render(c, mesh, texture, clean).image;
+    if (sum.empty()) {
+      sum.assign(image.rgb.size(), 0.0f);
+      out = image;
+    }
+    for (size_t i = 0; i < image.rgb.size(); ++i) {
+      sum[i] += static_cast<float>(SrgbToLinear(image.rgb[i] / 255.0));
+    }
+  }
+  const double inv = 1.0 / static_cast<double>(meshes.size());
+  for (size_t i = 0; i < sum.size(); ++i) {
+    out.rgb[i] = static_cast<uint8_t>(std::lround(255.0 * LinearToSrgb(sum[i] * inv)));
+  }
+  AddSensorNoise(out, sensor.noise_sigma, sensor.noise_seed);
+  return out;
+}
+
 // Renders one take: `video_frames` frames per camera, camera c starting at global frame
-// offsets[c]; pose(g) prepares the scene of global frame g (returning an id: equal ids mean an
-// identical scene, rendered once per camera and reused with fresh noise); `keep(c, g, image)`
-// sees every image.
+// offsets[c]; pose(g) prepares the scene of global frame g in `meshes` (one mesh, or the poses
+// during the shutter's opening for motion blur) and returns an id: equal ids mean an identical
+// scene, rendered once per camera and reused with fresh noise; `keep(c, g, image)` sees every
+// image.
 struct TakeRenderer {
   const RigRenderer& renderer;
   const SynthOptions& options;
   const std::vector<double>& gains;
+  const std::vector<Eigen::Vector3d>& balances;
   Progress& progress;
 
   void Run(const std::vector<int>& offsets, int video_frames, const std::string& folder,
-           const std::function<int(int g)>& pose, const TexturedMesh& mesh, const Texture& texture,
-           const std::function<void(int c, int g, const Image&)>& keep, int take) {
+           const std::function<int(int g)>& pose, const std::vector<TexturedMesh>& meshes,
+           const Texture& texture, const std::function<void(int c, int g, const Image&)>& keep,
+           int take) {
     const int n = static_cast<int>(offsets.size());
     std::vector<std::unique_ptr<VideoWriter>> writers;
     for (int c = 0; c < n; ++c) {
@@ -438,11 +524,13 @@ struct TakeRenderer {
         const uint64_t noise_seed = NoiseSeed(options.seed + 1000003u * take, c, g);
         Image image;
         if (flash) {
-          SensorOptions sensor{gains[c] * options.flash_gain, options.noise_sigma, noise_seed};
-          image = renderer.Render(c, mesh, texture, sensor).image;
+          SensorOptions sensor{gains[c] * options.flash_gain, options.noise_sigma, noise_seed,
+                               balances[c]};
+          image = RenderExposure(renderer, c, meshes, texture, sensor);
         } else {
           if (cached_id[c] != id) {
-            cached[c] = renderer.Render(c, mesh, texture, SensorOptions{gains[c], 0.0, 0}).image;
+            cached[c] = RenderExposure(renderer, c, meshes, texture,
+                                       SensorOptions{gains[c], 0.0, 0, balances[c]});
             cached_id[c] = id;
           }
           image = cached[c];
@@ -515,7 +603,7 @@ SynthSummary RunSynthSession(const SynthOptions& options, const std::string& out
           FormatNumber(std::round(summary.seconds_face * 10) / 10) + " s)");
 
   watch = Stopwatch();
-  FaceTextureOptions texture_options;
+  FaceTextureOptions texture_options = options.skin;
   texture_options.size = options.texture_size;
   texture_options.seed = options.seed;
   const Image albedo = MakeFaceTexture(canonical, texture_options);
@@ -547,9 +635,15 @@ SynthSummary RunSynthSession(const SynthOptions& options, const std::string& out
   const CameraRig rig = MakeArcRig(rig_options);
   RigRenderOptions render_options;
   render_options.supersample = options.supersample;
+  render_options.specular = options.specular;
+  render_options.specular_exponent = options.specular_exponent;
+  render_options.shadows = options.shadows;
+  if (options.lighting == "key") render_options.lighting = KeyLighting();
   const RigRenderer renderer(rig, render_options);
   const std::vector<double> gains =
       MakeExposureGains(rig_options.camera_count, options.exposure_stops, options.seed);
+  const std::vector<Eigen::Vector3d> balances =
+      MakeWhiteBalanceGains(rig_options.camera_count, options.white_balance_stops, options.seed);
 
   const int n = rig_options.camera_count;
   summary.video_frames = options.lead_in_frames + options.frames;
@@ -560,30 +654,51 @@ SynthSummary RunSynthSession(const SynthOptions& options, const std::string& out
 
   Progress progress("synth: rendering", static_cast<int64_t>(n) *
                                             (summary.video_frames + summary.calibration_frames));
-  TakeRenderer take{renderer, options, gains, progress};
+  TakeRenderer take{renderer, options, gains, balances, progress};
 
   // The face take.
   watch = Stopwatch();
-  TexturedMesh mesh;
   const Triangles triangles = MeshTriangles(model.rest_mesh());
-  mesh.triangles = triangles;
-  mesh.uv = face.uv;
+  // Motion blur: the poses at the shutter's sample times t = id + shutter ((k + 0.5) / K - 0.5),
+  // interpolated between the neighbouring frames (held at the ends, and at rest in the lead-in).
+  const int samples = options.shutter > 0.0 ? options.shutter_samples : 1;
+  std::vector<TexturedMesh> meshes(samples);
+  for (TexturedMesh& mesh : meshes) {
+    mesh.triangles = triangles;
+    mesh.uv = face.uv;
+  }
+  auto pose_at = [&](double t) -> PositionsD {
+    if (t <= 0.0) return PositionsD(sequence.Frame(0).cast<double>());
+    if (t >= options.frames - 1) return PositionsD(sequence.Frame(options.frames - 1).cast<double>());
+    const int f = static_cast<int>(std::floor(t));
+    const double a = t - f;
+    return PositionsD(((1.0 - a) * sequence.Frame(f).cast<double>() +
+                       a * sequence.Frame(f + 1).cast<double>()));
+  };
   int current = -2;
   auto face_pose = [&](int g) {
     const int id = g < options.lead_in_frames
                        ? -1
                        : std::min(g - options.lead_in_frames, options.frames - 1);
     if (id != current) {
-      mesh.positions_mm = id < 0 ? model.rest_positions_mm()
-                                 : PositionsD(sequence.Frame(id).cast<double>());
-      mesh.normals = VertexNormals(triangles, mesh.positions_mm);
+      for (int k = 0; k < samples; ++k) {
+        TexturedMesh& mesh = meshes[k];
+        if (id < 0) {
+          mesh.positions_mm = model.rest_positions_mm();
+        } else if (samples == 1) {
+          mesh.positions_mm = PositionsD(sequence.Frame(id).cast<double>());
+        } else {
+          mesh.positions_mm = pose_at(id + options.shutter * ((k + 0.5) / samples - 0.5));
+        }
+        mesh.normals = VertexNormals(triangles, mesh.positions_mm);
+      }
       current = id;
     }
     return id;
   };
   std::vector<Image> first_frames(n);
-  take.Run(summary.face_offsets, summary.video_frames, (tmp / "videos").string(), face_pose, mesh,
-           texture,
+  take.Run(summary.face_offsets, summary.video_frames, (tmp / "videos").string(), face_pose,
+           meshes, texture,
            [&](int c, int g, const Image& image) {
              if (g == options.lead_in_frames) first_frames[c] = image;
            },
@@ -598,12 +713,12 @@ SynthSummary RunSynthSession(const SynthOptions& options, const std::string& out
     trajectory_options.pose_count = options.calibration_frames;
     const std::vector<RigidTransform> trajectory =
         MakeCalibrationTrajectory(board, trajectory_options);
-    TexturedMesh sheet;
+    std::vector<TexturedMesh> sheet(1);
     int board_current = -2;
     auto board_pose = [&](int g) {
       const int id = std::clamp(g - options.lead_in_frames, 0, options.calibration_frames - 1);
       if (id != board_current) {
-        sheet = board.Mesh(trajectory[id]);
+        sheet[0] = board.Mesh(trajectory[id]);
         board_current = id;
       }
       return id;
@@ -698,6 +813,20 @@ SynthSummary RunSynthSession(const SynthOptions& options, const std::string& out
     j["supersample"] = options.supersample;
     j["texture_size"] = options.texture_size;
     j["noise_sigma"] = options.noise_sigma;
+    j["skin"] = {{"speckle_coverage", options.skin.speckle_coverage},
+                 {"pore_diameter_mm", options.skin.pore_diameter_mm},
+                 {"pores_per_mm2", options.skin.pores_per_mm2},
+                 {"pore_darkness", options.skin.pore_darkness},
+                 {"mottle", options.skin.mottle},
+                 {"freckles_per_cm2", options.skin.freckles_per_cm2},
+                 {"stubble_per_mm2", options.skin.stubble_per_mm2},
+                 {"subsurface_mm", options.skin.subsurface_mm},
+                 {"subsurface_mix", options.skin.subsurface_mix}};
+    j["lighting"] = options.lighting;
+    j["specular"] = options.specular;
+    j["shadows"] = options.shadows;
+    j["white_balance_stops"] = options.white_balance_stops;
+    j["shutter"] = options.shutter;
     j["codec"] = ToString(options.codec);
     j["calibration_frames"] = options.calibration_frames;
     j["seconds"] = {{"face", summary.seconds_face},

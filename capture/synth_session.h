@@ -46,6 +46,7 @@
 #include <utility>
 #include <vector>
 
+#include "capture/appearance.h"
 #include "capture/camera_rig.h"
 #include "capture/charuco_board.h"
 #include "capture/video.h"
@@ -82,6 +83,25 @@ struct SynthOptions {
   int texture_size = 2048;
   double noise_sigma = 1.0;
   double exposure_stops = 0.25;
+  // The skin (capture/appearance.h; its size and seed are texture_size and seed above): the
+  // default is make-up speckle; configs/synth/natural.yaml turns it off and paints natural skin
+  // (pores at their real scale, mottling, optional freckles and stubble, subsurface softening).
+  FaceTextureOptions skin;
+  // The spread of the cameras' white balance (red and blue gains, stops; 0 = all neutral).
+  double white_balance_stops = 0.0;
+  // Lighting: "studio" (three soft lights, the default: Lighting's) or "key" (one strong key
+  // light from the face's upper right, a weak fill and little ambient, for hard shading and,
+  // with shadows, the nose's shadow on the cheek).
+  std::string lighting = "studio";
+  // Specular sheen and cast shadows (RigRenderOptions).
+  double specular = 0.0;
+  double specular_exponent = 30.0;
+  bool shadows = false;
+  // Motion blur: the shutter is open for this fraction of a frame interval (0 = an instant),
+  // centred on the frame's time; the image averages shutter_samples renders of the face
+  // interpolated linearly between its frames. The ground truth stays the frame's own pose.
+  double shutter = 0.0;
+  int shutter_samples = 4;
 
   // Calibration take: the board and the number of trajectory frames (0 = no calibration take).
   CharucoBoardOptions board;

@@ -33,11 +33,30 @@ rig:
 
 render:
   supersample: 2              # antialiasing, samples per pixel and axis (1 .. 4)
+  lighting: studio            # studio (three soft lights) | key (one key light, weak fill)
+  shadows: false              # cast shadows of the lights
+  specular: 0                 # specular sheen (normalised Blinn-Phong), fraction of the light
+  specular_exponent: 30       # its sharpness
+  shutter: 0                  # motion blur: fraction of a frame the shutter is open (0 = none)
+  shutter_samples: 4          # renders averaged per frame when shutter > 0 (2 .. 32)
 
 appearance:
   texture_size: 2048          # albedo texture, texels per side
   noise_sigma: 1.0            # sensor noise, grey levels
   exposure_stops: 0.25        # cameras' exposures differ by up to this many stops
+  white_balance_stops: 0      # cameras' red and blue gains differ by up to this many stops
+  speckle_coverage: 0.35      # make-up speckle: fraction of the skin its dots cover (0 = none)
+  speckle_diameter_min_mm: 0.5
+  speckle_diameter_max_mm: 1.5
+  pore_diameter_mm: 0.25      # pores: diameters 0.6 .. 1.4 x this
+  pores_per_mm2: 1.5
+  pore_darkness: 0.12
+  mottle: 0                   # natural skin (configs/synth/natural.yaml): pigment variation
+  freckles_per_cm2: 0         #   freckles of 1-3 mm
+  freckle_darkness: 0.3
+  stubble_per_mm2: 0          #   beard stubble below the nose and along the jaw
+  subsurface_mm: 0            #   subsurface-like softening of the painted detail (blur, mm)
+  subsurface_mix: 0.5
 
 calibration:
   frames: 50                  # ChArUco board poses in the calibration take (0 = no take)

@@ -158,6 +158,114 @@ TEST_F(FaceTextureTest, SpeckleHasTheRequestedSizeAndCoverage) {
   EXPECT_LT(median_diameter, 1.5);
 }
 
+// Standard deviation of luminance minus its 5 x 5 box mean (the fine detail) over the
+// (2 half + 1)^2 texels around a texel of `image`.
+double FineDetail(const Image& image, std::array<int, 2> c, int half) {
+  double sum = 0.0, sum2 = 0.0;
+  int n = 0;
+  for (int y = c[1] - half; y <= c[1] + half; ++y) {
+    for (int x = c[0] - half; x <= c[0] + half; ++x) {
+      double mean = 0.0;
+      for (int dy = -2; dy <= 2; ++dy) {
+        for (int dx = -2; dx <= 2; ++dx) mean += Luminance(image.At(x + dx, y + dy));
+      }
+      const double d = Luminance(image.At(x, y)) - mean / 25.0;
+      sum += d;
+      sum2 += d * d;
+      ++n;
+    }
+  }
+  return std::sqrt(std::max(0.0, sum2 / n - (sum / n) * (sum / n)));
+}
+
+// Fraction of the (2 half + 1)^2 texels around c darker than `fraction` of their median.
+double DarkFraction(const Image& image, std::array<int, 2> c, int half, double fraction) {
+  std::vector<double> values;
+  for (int y = c[1] - half; y <= c[1] + half; ++y) {
+    for (int x = c[0] - half; x <= c[0] + half; ++x) values.push_back(Luminance(image.At(x, y)));
+  }
+  std::vector<double> sorted = values;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  return std::count_if(values.begin(), values.end(),
+                       [&](double v) { return v < fraction * median; }) /
+         static_cast<double>(values.size());
+}
+
+FaceTextureOptions NaturalSkin() {
+  FaceTextureOptions o;
+  o.speckle_coverage = 0.0;
+  o.pore_diameter_mm = 0.12;
+  o.pores_per_mm2 = 0.8;
+  o.pore_darkness = 0.25;
+  o.mottle = 0.06;
+  return o;
+}
+
+TEST_F(FaceTextureTest, NaturalSkinHasPoresAndMottlingButFarLessContrastThanSpeckle) {
+  const int vertex = 50;  // the cheek
+  const auto c = Texel(Uv(vertex));
+  const int half = static_cast<int>(5.0 * TexelsPerMm(vertex));
+  const double speckled = FineDetail(*texture_, c, half);
+  const Image natural = MakeFaceTexture(*face_, NaturalSkin());
+  const double detail = FineDetail(natural, c, half);
+  FaceTextureOptions plain = NaturalSkin();
+  plain.pores_per_mm2 = 0.0;
+  plain.mottle = 0.0;
+  const double bare = FineDetail(MakeFaceTexture(*face_, plain), c, half);
+  // Speckle is the strongest texture; natural skin has some (pores, mottling), plain skin hardly
+  // any (only the smooth tone variation).
+  EXPECT_GT(speckled, 3.0 * detail) << speckled << " vs " << detail;
+  EXPECT_GT(detail, 2.0 * bare) << detail << " vs " << bare;
+  EXPECT_GT(detail, 0.5);  // grey levels of fine detail
+  // The subsurface softening removes fine detail.
+  FaceTextureOptions soft = NaturalSkin();
+  soft.subsurface_mm = 0.3;
+  soft.subsurface_mix = 0.8;
+  const double softened = FineDetail(MakeFaceTexture(*face_, soft), c, half);
+  EXPECT_LT(softened, 0.8 * detail) << softened << " vs " << detail;
+  EXPECT_GT(softened, bare);
+}
+
+TEST_F(FaceTextureTest, StubbleGrowsBelowTheNoseAndFrecklesAreBrown) {
+  FaceTextureOptions base = NaturalSkin();
+  base.pores_per_mm2 = 0.0;
+  base.mottle = 0.0;
+  FaceTextureOptions bearded = base;
+  bearded.stubble_per_mm2 = 2.0;
+  const Image shaven_texture = MakeFaceTexture(*face_, base);
+  const Image beard_texture = MakeFaceTexture(*face_, bearded);
+  // The chin (between the lower lip and the gnathion) and the forehead (vertex 151).
+  const auto chin = Texel(0.5 * (Uv(17) + Uv(152)));
+  const auto forehead = Texel(Uv(151));
+  const int half = static_cast<int>(3.0 * TexelsPerMm(152));
+  const double chin_dark = DarkFraction(beard_texture, chin, half, 0.75);
+  EXPECT_GT(chin_dark, 0.006) << chin_dark;  // 1.2 % of the texels at 2048 texels
+  EXPECT_LT(DarkFraction(shaven_texture, chin, half, 0.75), 0.2 * chin_dark);
+  EXPECT_LT(DarkFraction(beard_texture, forehead, half, 0.75), 0.1 * chin_dark);
+
+  FaceTextureOptions freckled = base;
+  freckled.freckles_per_cm2 = 8.0;
+  freckled.freckle_darkness = 0.4;
+  const Image freckle_texture = MakeFaceTexture(*face_, freckled);
+  // Over the cheek: blue darkens more than red.
+  const auto cheek = Texel(Uv(50));
+  const int r = static_cast<int>(10.0 * TexelsPerMm(50));
+  double red_ratio = 0.0, blue_ratio = 0.0;
+  int count = 0;
+  for (int y = cheek[1] - r; y <= cheek[1] + r; ++y) {
+    for (int x = cheek[0] - r; x <= cheek[0] + r; ++x) {
+      const Rgb a = shaven_texture.At(x, y), b = freckle_texture.At(x, y);
+      if (a == b) continue;
+      red_ratio += static_cast<double>(b[0]) / std::max(1, int(a[0]));
+      blue_ratio += static_cast<double>(b[2]) / std::max(1, int(a[2]));
+      ++count;
+    }
+  }
+  ASSERT_GT(count, 100);
+  EXPECT_LT(blue_ratio / count, red_ratio / count - 0.05);
+}
+
 TEST_F(FaceTextureTest, IsDeterministicInTheSeed) {
   FaceTextureOptions options;
   options.size = 512;
@@ -221,6 +329,28 @@ TEST(SensorTest, NoiseHasTheRequestedSigmaAndIsDeterministic) {
   EXPECT_NE(NoiseSeed(1, 0, 0), NoiseSeed(1, 1, 0));
   EXPECT_NE(NoiseSeed(1, 0, 0), NoiseSeed(1, 0, 1));
   EXPECT_NE(NoiseSeed(1, 0, 0), NoiseSeed(2, 0, 0));
+}
+
+TEST(SensorTest, WhiteBalanceGainsAreWithinTheirStopsAndGreenIsOne) {
+  const std::vector<Eigen::Vector3d> gains = MakeWhiteBalanceGains(8, 0.2, 3);
+  ASSERT_EQ(gains.size(), 8u);
+  double spread = 0.0;
+  for (const Eigen::Vector3d& g : gains) {
+    EXPECT_EQ(g[1], 1.0);
+    for (int c : {0, 2}) {
+      EXPECT_LE(std::abs(std::log2(g[c])), 0.2 + 1e-12);
+      spread = std::max(spread, std::abs(std::log2(g[c])));
+    }
+  }
+  EXPECT_GT(spread, 0.05);
+  EXPECT_EQ(MakeWhiteBalanceGains(8, 0.2, 3), gains);
+  for (const Eigen::Vector3d& g : MakeWhiteBalanceGains(3, 0.0, 3)) {
+    EXPECT_EQ(g, Eigen::Vector3d::Ones());
+  }
+  EXPECT_THROW(MakeWhiteBalanceGains(3, 1.5, 3), InvalidInput);
+  SensorOptions sensor;
+  sensor.white_balance = Eigen::Vector3d(1.0, 0.0, 1.0);
+  EXPECT_THROW(sensor.Check(), InvalidInput);
 }
 
 TEST(SensorTest, ExposureGainsAreWithinTheirStops) {

@@ -414,6 +414,147 @@ TEST(RigRendererOptionsTest, TrianglesReachingBehindTheNearPlaneAreNotDrawn) {
   EXPECT_LT(drawn, 0.7 * whole_drawn);
 }
 
+// The quad of Quad() as a grid of 1 mm cells (Gouraud shading needs vertices where light
+// changes), facing the cameras, plus, when `occluder`, a 20 x 20 mm square 30 mm in front of its
+// centre (x 0, y -30).
+TexturedMesh Grid(bool occluder) {
+  constexpr int kX = 121, kY = 121;
+  TexturedMesh mesh;
+  const int extra = occluder ? 4 : 0;
+  mesh.positions_mm.resize(kX * kY + extra, 3);
+  mesh.uv.resize(kX * kY + extra, 2);
+  for (int j = 0; j < kY; ++j) {
+    for (int i = 0; i < kX; ++i) {
+      mesh.positions_mm.row(j * kX + i) << -60.0 + i, -90.0 + j, 0.0;
+      mesh.uv.row(j * kX + i) << i / double(kX - 1), 1.0 - j / double(kY - 1);
+    }
+  }
+  const int quads = (kX - 1) * (kY - 1);
+  mesh.triangles.resize(2 * quads + (occluder ? 2 : 0), 3);
+  int f = 0;
+  for (int j = 0; j + 1 < kY; ++j) {
+    for (int i = 0; i + 1 < kX; ++i) {
+      const int a = j * kX + i, b = a + 1, c = a + kX + 1, d = a + kX;
+      mesh.triangles.row(f++) << a, b, c;
+      mesh.triangles.row(f++) << a, c, d;
+    }
+  }
+  if (occluder) {
+    const int o = kX * kY;
+    mesh.positions_mm.row(o) << -10, -40, 30;
+    mesh.positions_mm.row(o + 1) << 10, -40, 30;
+    mesh.positions_mm.row(o + 2) << 10, -20, 30;
+    mesh.positions_mm.row(o + 3) << -10, -20, 30;
+    for (int k = 0; k < 4; ++k) mesh.uv.row(o + k) << 0.5, 0.5;
+    mesh.triangles.row(f++) << o, o + 1, o + 2;
+    mesh.triangles.row(f++) << o, o + 2, o + 3;
+  }
+  return mesh;
+}
+
+double LuminanceAt(const RenderedFrame& frame, const Eigen::Vector2d& pixel) {
+  double sum = 0.0;
+  for (int dy = -1; dy <= 1; ++dy) {
+    for (int dx = -1; dx <= 1; ++dx) {
+      sum += Luminance(frame.image.At(static_cast<int>(std::lround(pixel.x())) + dx,
+                                      static_cast<int>(std::lround(pixel.y())) + dy));
+    }
+  }
+  return sum / 9.0;
+}
+
+TEST(RigRendererOptionsTest, ShadowsFallWhereTheOccluderHidesTheLight) {
+  RigRenderOptions options;
+  options.lighting.lights = {{Eigen::Vector3d(1.0, 0.0, 1.0), Eigen::Vector3d(0.8, 0.8, 0.8)}};
+  options.lighting.ambient = Eigen::Vector3d(0.1, 0.1, 0.1);
+  const RigRenderer lit(MakeArcRig(), options);
+  options.shadows = true;
+  const RigRenderer shadowed(MakeArcRig(), options);
+  const TexturedMesh mesh = Grid(true);
+  const Texture grey(Image(2, 2, {180, 180, 180}));
+  const Camera& camera = lit.rig().cameras[1];
+  const RenderedFrame plain = lit.Render(1, mesh, grey);
+  const RenderedFrame frame = shadowed.Render(1, mesh, grey);
+  // The light comes from +x at 45 degrees: the square 30 mm in front casts its shadow 30 mm
+  // towards -x, centred on (-30, -30, 0); the point mirrored at +30 is lit.
+  const Eigen::Vector2d in_shadow = camera.Project(Eigen::Vector3d(-30, -30, 0));
+  const Eigen::Vector2d in_light = camera.Project(Eigen::Vector3d(30, -30, 0));
+  const double expected_dark = 255.0 * LinearToSrgb(SrgbToLinear(180 / 255.0) * 0.1);
+  EXPECT_NEAR(LuminanceAt(frame, in_shadow), expected_dark, 2.0);
+  EXPECT_GT(LuminanceAt(plain, in_shadow), 2.0 * expected_dark);
+  EXPECT_NEAR(LuminanceAt(frame, in_light), LuminanceAt(plain, in_light), 0.5);
+  // Without an occluder nothing is shadowed (no self-shadowing of the plane).
+  const TexturedMesh open = Grid(false);
+  EXPECT_EQ(shadowed.Render(1, open, grey).image.rgb, lit.Render(1, open, grey).image.rgb);
+}
+
+TEST(RigRendererOptionsTest, SpecularHighlightSitsWhereTheLightMirrorsIntoTheCamera) {
+  const TexturedMesh mesh = Grid(false);
+  const Texture grey(Image(2, 2, {120, 120, 120}));
+  const CameraRig rig = MakeArcRig();
+  for (int c : {0, 1, 2}) {
+    const Camera& camera = rig.cameras[c];
+    // A light mirrored from the camera about the plane's normal at p0: the halfway vector at p0
+    // is the normal, so the highlight's peak is at p0 and nowhere else.
+    const Eigen::Vector3d p0(15.0 * (c - 1), -30.0, 0.0);
+    const Eigen::Vector3d e0 = (camera.Center() - p0).normalized();
+    RigRenderOptions options;
+    options.lighting.lights = {
+        {Eigen::Vector3d(-e0.x(), -e0.y(), e0.z()), Eigen::Vector3d(0.6, 0.6, 0.6)}};
+    options.lighting.ambient = Eigen::Vector3d(0.1, 0.1, 0.1);
+    const RigRenderer matte(rig, options);
+    // A sharp lobe (the whole plane spans only a few degrees of viewing direction).
+    options.specular = 0.002;
+    options.specular_exponent = 2000.0;
+    const RigRenderer shiny(rig, options);
+    const RenderedFrame a = matte.Render(c, mesh, grey);
+    const RenderedFrame b = shiny.Render(c, mesh, grey);
+    const Eigen::Vector2d peak = camera.Project(p0);
+    std::vector<std::array<double, 3>> added;  // x, y, added luminance
+    double best = -1.0, far = 0.0;
+    for (int y = 0; y < a.image.height; ++y) {
+      for (int x = 0; x < a.image.width; ++x) {
+        if (!std::isfinite(a.Depth(x, y))) continue;
+        const double d = Luminance(b.image.At(x, y)) - Luminance(a.image.At(x, y));
+        ASSERT_GE(d, -0.51) << x << " " << y;  // specular only adds light
+        added.push_back({double(x), double(y), d});
+        best = std::max(best, d);
+        if ((Eigen::Vector2d(x, y) - peak).norm() > 150.0) far = std::max(far, d);
+      }
+    }
+    ASSERT_GT(best, 10.0) << "camera " << c;
+    // The centroid of the highlight (above half its peak) is at p0's projection.
+    Eigen::Vector2d centroid(0, 0);
+    double weight = 0.0;
+    for (const auto& [x, y, d] : added) {
+      if (d < 0.5 * best) continue;
+      centroid += d * Eigen::Vector2d(x, y);
+      weight += d;
+    }
+    centroid /= weight;
+    EXPECT_LT((centroid - peak).norm(), 6.0) << "camera " << c << ": " << centroid.transpose()
+                                             << " vs " << peak.transpose();
+    EXPECT_LT(far, 0.15 * best) << "camera " << c;
+  }
+}
+
+TEST(RigRendererOptionsTest, WhiteBalanceScalesEachChannelInLinearLight) {
+  const RigRenderer renderer(MakeArcRig());
+  const Texture grey(Image(2, 2, {100, 100, 100}));
+  SensorOptions neutral;
+  SensorOptions warm;
+  warm.white_balance = Eigen::Vector3d(1.5, 1.0, 0.5);
+  const RenderedFrame a = renderer.Render(1, Quad(true), grey, neutral);
+  const RenderedFrame b = renderer.Render(1, Quad(true), grey, warm);
+  const Eigen::Vector2d p = renderer.rig().cameras[1].Project(Eigen::Vector3d(0, -30, 0));
+  const Rgb ca = a.image.At(static_cast<int>(p.x()), static_cast<int>(p.y()));
+  const Rgb cb = b.image.At(static_cast<int>(p.x()), static_cast<int>(p.y()));
+  EXPECT_EQ(ca[1], cb[1]);
+  auto linear = [](uint8_t v) { return SrgbToLinear(v / 255.0); };
+  EXPECT_NEAR(linear(cb[0]) / linear(ca[0]), 1.5, 0.03);
+  EXPECT_NEAR(linear(cb[2]) / linear(ca[2]), 0.5, 0.03);
+}
+
 TEST(TextureTest, MipmapsAverageInLinearLight) {
   Image checker(64, 32);
   for (int y = 0; y < 32; ++y) {

@@ -405,6 +405,21 @@ TEST(SynthConfigTest, ShippedConfigsLoadAndCheck) {
   EXPECT_EQ(still.calibration_frames, hd.calibration_frames);
   EXPECT_EQ(still.seed, hd.seed);
   EXPECT_EQ(still.frames, 2);
+  // Natural skin: no speckle, pores at their real scale, one key light with shadows, lossy video.
+  const SynthOptions natural = LoadSynthConfig(FACECAP_SOURCE_DIR "/configs/synth/natural.yaml");
+  EXPECT_EQ(natural.skin.speckle_coverage, 0.0);
+  EXPECT_GE(natural.skin.pore_diameter_mm * 0.6, 0.05);
+  EXPECT_LE(natural.skin.pore_diameter_mm * 1.4, 0.2);
+  EXPECT_GT(natural.skin.mottle, 0.0);
+  EXPECT_GT(natural.skin.subsurface_mm, 0.0);
+  EXPECT_EQ(natural.lighting, "key");
+  EXPECT_TRUE(natural.shadows);
+  EXPECT_GT(natural.specular, 0.0);
+  EXPECT_GT(natural.shutter, 0.0);
+  EXPECT_GT(natural.white_balance_stops, 0.0);
+  EXPECT_EQ(natural.codec, VideoCodec::kMjpg);
+  EXPECT_EQ(natural.rig.width, demo.rig.width);
+  EXPECT_EQ(natural.frames, demo.frames);
 }
 
 // configs/synth/default.yaml documents the defaults: it must hold exactly SynthOptions'.
@@ -430,6 +445,25 @@ TEST(SynthConfigTest, DefaultConfigHoldsTheDefaults) {
   EXPECT_EQ(c.texture_size, d.texture_size);
   EXPECT_EQ(c.noise_sigma, d.noise_sigma);
   EXPECT_EQ(c.exposure_stops, d.exposure_stops);
+  EXPECT_EQ(c.white_balance_stops, d.white_balance_stops);
+  EXPECT_EQ(c.skin.speckle_coverage, d.skin.speckle_coverage);
+  EXPECT_EQ(c.skin.speckle_diameter_min_mm, d.skin.speckle_diameter_min_mm);
+  EXPECT_EQ(c.skin.speckle_diameter_max_mm, d.skin.speckle_diameter_max_mm);
+  EXPECT_EQ(c.skin.pore_diameter_mm, d.skin.pore_diameter_mm);
+  EXPECT_EQ(c.skin.pores_per_mm2, d.skin.pores_per_mm2);
+  EXPECT_EQ(c.skin.pore_darkness, d.skin.pore_darkness);
+  EXPECT_EQ(c.skin.mottle, d.skin.mottle);
+  EXPECT_EQ(c.skin.freckles_per_cm2, d.skin.freckles_per_cm2);
+  EXPECT_EQ(c.skin.freckle_darkness, d.skin.freckle_darkness);
+  EXPECT_EQ(c.skin.stubble_per_mm2, d.skin.stubble_per_mm2);
+  EXPECT_EQ(c.skin.subsurface_mm, d.skin.subsurface_mm);
+  EXPECT_EQ(c.skin.subsurface_mix, d.skin.subsurface_mix);
+  EXPECT_EQ(c.lighting, d.lighting);
+  EXPECT_EQ(c.shadows, d.shadows);
+  EXPECT_EQ(c.specular, d.specular);
+  EXPECT_EQ(c.specular_exponent, d.specular_exponent);
+  EXPECT_EQ(c.shutter, d.shutter);
+  EXPECT_EQ(c.shutter_samples, d.shutter_samples);
   EXPECT_EQ(c.calibration_frames, d.calibration_frames);
   EXPECT_EQ(c.board.squares_x, d.board.squares_x);
   EXPECT_EQ(c.board.squares_y, d.board.squares_y);
@@ -483,6 +517,10 @@ TEST(SynthConfigTest, ValuesOverrideDefaultsAndErrorsNameKeyAndLine) {
   EXPECT_NE(error("video:\n  codec: h264\n").find("c.yaml:2:"), std::string::npos);
   EXPECT_NE(error("performance:\n  frames: 10\n").find("16 poses"), std::string::npos);
   EXPECT_NE(error("sync: [1, 2]\n").find("expected a map"), std::string::npos);
+  EXPECT_NE(error("render:\n  lighting: candle\n").find("studio or key"), std::string::npos);
+  EXPECT_NE(error("render:\n  shutter: 1.5\n").find("shutter"), std::string::npos);
+  EXPECT_NE(error("appearance:\n  mottle: -1\n").find("mottle"), std::string::npos);
+  EXPECT_NE(error("appearance:\n  pores: 3\n").find("appearance.pores"), std::string::npos);
   EXPECT_THROW(LoadSynthConfig(dir.File("missing.yaml")), IoError);
 }
 
