@@ -122,7 +122,7 @@ struct ProjectedVertex {
 // of the mesh seen from the light (orthographic, cells of `cell` mm, each holding the height
 // along the light of the nearest surface), a vertex counted lit in a cell when it lies within
 // `bias` of that surface, averaged over its 3 x 3 cells.
-std::vector<float> LightVisibility(const PositionsD& positions, const Triangles& triangles,
+std::vector<float> ShadowMapVisibility(const PositionsD& positions, const Triangles& triangles,
                                    const Eigen::Vector3d& to_light, double cell, double bias) {
   const Eigen::Vector3d d = to_light.normalized();
   const Eigen::Vector3d helper =
@@ -476,6 +476,17 @@ RigRenderer::RigRenderer(CameraRig rig, const RigRenderOptions& options)
   }
 }
 
+std::vector<std::vector<float>> RigRenderer::LightVisibility(const TexturedMesh& mesh) const {
+  std::vector<std::vector<float>> visibility;
+  if (!options_.shadows) return visibility;
+  for (const DirectionalLight& light : options_.lighting.lights) {
+    visibility.push_back(ShadowMapVisibility(mesh.positions_mm, mesh.triangles,
+                                             light.direction_to_light, options_.shadow_cell_mm,
+                                             options_.shadow_bias_mm));
+  }
+  return visibility;
+}
+
 RenderedFrame RigRenderer::Render(int camera_index, const TexturedMesh& mesh,
                                   const Texture& texture, const SensorOptions& sensor) const {
   if (camera_index < 0 || camera_index >= static_cast<int>(rig_.cameras.size())) {
@@ -497,12 +508,19 @@ RenderedFrame RigRenderer::Render(int camera_index, const TexturedMesh& mesh,
   // 1. Vertices into the canvas, with their irradiance.
   const Eigen::Index V = mesh.positions_mm.rows();
   const std::vector<DirectionalLight>& lights = options_.lighting.lights;
-  std::vector<std::vector<float>> visibility;
+  // Shadows: the mesh's own visibilities when it carries them, else computed here (empty when
+  // shadows are off).
+  const std::vector<std::vector<float>> computed_visibility =
+      mesh.light_visibility.empty() ? LightVisibility(mesh) : std::vector<std::vector<float>>{};
+  const std::vector<std::vector<float>>& visibility =
+      options_.shadows && !mesh.light_visibility.empty() ? mesh.light_visibility
+                                                          : computed_visibility;
   if (options_.shadows) {
-    for (const DirectionalLight& light : lights) {
-      visibility.push_back(LightVisibility(mesh.positions_mm, mesh.triangles,
-                                           light.direction_to_light, options_.shadow_cell_mm,
-                                           options_.shadow_bias_mm));
+    bool fits = visibility.size() == lights.size();
+    for (const std::vector<float>& v : visibility) fits = fits && static_cast<Eigen::Index>(v.size()) == V;
+    if (!fits) {
+      throw InvalidInput("textured mesh: light_visibility must hold one value per vertex for each of "
+                         "the " + std::to_string(lights.size()) + " lights");
     }
   }
   const double specular = options_.specular, exponent = options_.specular_exponent;

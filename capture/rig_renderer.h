@@ -66,6 +66,10 @@ struct TexturedMesh {
   // to be seen from; empty = area-weighted normals of the triangles (core/geometry.h), computed
   // on every render (set them once per frame when several cameras render the same pose).
   PositionsD normals;
+  // With RigRenderOptions::shadows: per light of the renderer's lighting, #V visibilities in
+  // [0, 1] (RigRenderer::LightVisibility); empty = computed on every render (set them once per
+  // frame when several cameras render the same pose).
+  std::vector<std::vector<float>> light_visibility;
 
   // Throws InvalidInput for mismatched sizes, an index out of range, non-finite positions or UVs.
   void Check() const;
@@ -140,6 +144,11 @@ class RigRenderer {
   // invalid mesh (TexturedMesh::Check), an empty texture or invalid sensor options.
   // Measured on the 2-core machine, the 48 601-vertex face at 640x480: 0.08 CPU-seconds per image
   // (0.04 s wall on 2 threads); at 1280x1024 0.3 CPU-seconds.
+  // Per light of the options' lighting, the visibility of each vertex of `mesh` (the shadow
+  // map of RigRenderOptions::shadows); empty when shadows are off. Depends on the mesh only, not
+  // the camera: compute it once per pose into TexturedMesh::light_visibility.
+  std::vector<std::vector<float>> LightVisibility(const TexturedMesh& mesh) const;
+
   RenderedFrame Render(int camera, const TexturedMesh& mesh, const Texture& texture,
                        const SensorOptions& sensor = {}) const;
 

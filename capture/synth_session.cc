@@ -4,6 +4,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -466,6 +467,11 @@ Image RenderExposure(const RigRenderer& renderer, int c, const std::vector<Textu
     AddSensorNoise(image, sensor.noise_sigma, sensor.noise_seed);
     return image;
   }
+  static const std::array<float, 256> to_linear = [] {
+    std::array<float, 256> t{};
+    for (int i = 0; i < 256; ++i) t[i] = static_cast<float>(SrgbToLinear(i / 255.0));
+    return t;
+  }();
   std::vector<float> sum;
   Image out;
   for (const TexturedMesh& mesh : meshes) {
@@ -474,9 +480,7 @@ Image RenderExposure(const RigRenderer& renderer, int c, const std::vector<Textu
       sum.assign(image.rgb.size(), 0.0f);
       out = image;
     }
-    for (size_t i = 0; i < image.rgb.size(); ++i) {
-      sum[i] += static_cast<float>(SrgbToLinear(image.rgb[i] / 255.0));
-    }
+    for (size_t i = 0; i < image.rgb.size(); ++i) sum[i] += to_linear[image.rgb[i]];
   }
   const double inv = 1.0 / static_cast<double>(meshes.size());
   for (size_t i = 0; i < sum.size(); ++i) {
@@ -691,6 +695,7 @@ SynthSummary RunSynthSession(const SynthOptions& options, const std::string& out
           mesh.positions_mm = pose_at(id + options.shutter * ((k + 0.5) / samples - 0.5));
         }
         mesh.normals = VertexNormals(triangles, mesh.positions_mm);
+        mesh.light_visibility = renderer.LightVisibility(mesh);  // once, not per camera
       }
       current = id;
     }

@@ -483,6 +483,14 @@ TEST(RigRendererOptionsTest, ShadowsFallWhereTheOccluderHidesTheLight) {
   EXPECT_NEAR(LuminanceAt(frame, in_shadow), expected_dark, 2.0);
   EXPECT_GT(LuminanceAt(plain, in_shadow), 2.0 * expected_dark);
   EXPECT_NEAR(LuminanceAt(frame, in_light), LuminanceAt(plain, in_light), 0.5);
+  // Visibilities computed once per pose and carried by the mesh give the same image.
+  TexturedMesh carried = mesh;
+  carried.light_visibility = shadowed.LightVisibility(mesh);
+  ASSERT_EQ(carried.light_visibility.size(), 1u);
+  EXPECT_EQ(shadowed.Render(1, carried, grey).image.rgb, frame.image.rgb);
+  EXPECT_TRUE(lit.LightVisibility(mesh).empty());
+  carried.light_visibility[0].pop_back();
+  EXPECT_THROW(shadowed.Render(1, carried, grey), InvalidInput);
   // Without an occluder nothing is shadowed (no self-shadowing of the plane).
   const TexturedMesh open = Grid(false);
   EXPECT_EQ(shadowed.Render(1, open, grey).image.rgb, lit.Render(1, open, grey).image.rgb);
