@@ -206,6 +206,8 @@ struct RectifiedView {
   // 255 where matching may give a disparity: the whole matching window lies inside what the
   // camera saw (no black border) and its contrast reaches StereoOptions::min_texture_grey.
   cv::Mat usable;
+  // 255 where the pixel itself lies inside what the camera saw.
+  cv::Mat seen;
 };
 
 RectifiedView RectifyImage(const Camera& camera, const cv::Mat& grey, const Rectification& rect,
@@ -243,6 +245,7 @@ RectifiedView RectifyImage(const Camera& camera, const cv::Mat& grey, const Rect
   cv::erode(seen, eroded, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(window, window)),
             cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
   out.usable = eroded & textured;
+  out.seen = seen;
   return out;
 }
 
@@ -295,8 +298,14 @@ inline bool SampleRow(const float* row, int cols, double x, double* value, doubl
 // The slant starts from the SGBM disparities around the pixel. A refinement that moves more than
 // a pixel from SGBM's disparity, or whose window leaves the image, is rejected: the window does
 // not see one surface there.
+//
+// `max_move_px` bounds the distance from the starting disparity. With `max_sigma_px` finite, a
+// refinement is also rejected when the disparity's standard error (the residual variance times
+// the disparity's entry of the inverse normal matrix) exceeds it: the window has too little
+// texture for the disparity to be measured, however well the images happen to agree.
 void RefineSubpixel(const cv::Mat& self, const cv::Mat& other, int sign, int radius,
-                    cv::Mat& disparity) {
+                    cv::Mat& disparity, double max_move_px = 1.0,
+                    double max_sigma_px = std::numeric_limits<double>::infinity()) {
   using Vector5d = Eigen::Matrix<double, 5, 1>;
   using Matrix5d = Eigen::Matrix<double, 5, 5>;
   const cv::Mat start = disparity.clone();
@@ -322,12 +331,13 @@ void RefineSubpixel(const cv::Mat& self, const cv::Mat& other, int sign, int rad
         Vector5d p;
         p << in[x], slope(x, y, 1, 0), slope(x, y, 0, 1), 1.0, 0.0;
         bool ok = true;
+        double sigma = 0.0;
         for (int iteration = 0; iteration < 8 && ok; ++iteration) {
           // The normal equations J^T J step = -J^T r with J's row (a, a dx, a dy, -v, -1),
           // a = dr/dd, accumulated as the 15 distinct sums of the symmetric matrix.
           double saa = 0, saax = 0, saay = 0, saaxx = 0, saaxy = 0, saayy = 0;
           double sav = 0, savx = 0, savy = 0, sa = 0, sax = 0, say = 0, svv = 0, sv = 0;
-          double sar = 0, sarx = 0, sary = 0, svr = 0, sr = 0;
+          double sar = 0, sarx = 0, sary = 0, svr = 0, sr = 0, srr = 0;
           for (int dy = -radius; dy <= radius && ok; ++dy) {
             const float* s = self.ptr<float>(y + dy);
             const float* o = other.ptr<float>(y + dy);
@@ -360,6 +370,7 @@ void RefineSubpixel(const cv::Mat& self, const cv::Mat& other, int sign, int rad
               sary += a * r * dy;
               svr += value * r;
               sr += r;
+              srr += r * r;
             }
           }
           if (!ok) break;
@@ -372,15 +383,24 @@ void RefineSubpixel(const cv::Mat& self, const cv::Mat& other, int sign, int rad
               -sa, -sax, -say, sv, n1;
           Vector5d rhs;
           rhs << -sar, -sarx, -sary, svr, sr;
-          const Vector5d step = normal.ldlt().solve(rhs);
+          const auto ldlt = normal.ldlt();
+          const Vector5d step = ldlt.solve(rhs);
           if (!step.allFinite()) {
             ok = false;
             break;
           }
           p += step;
-          if (std::abs(p[0] - in[x]) > 1.0) ok = false;
+          if (std::abs(p[0] - in[x]) > max_move_px) ok = false;
+          if (std::isfinite(max_sigma_px)) {
+            // The residual variance at the current parameters, times (N^-1)_00.
+            const Vector5d e0 = ldlt.solve(Vector5d::Unit(0));
+            const double variance = std::max(0.0, srr) / std::max(1.0, n1 - 5.0);
+            sigma = std::sqrt(std::max(0.0, variance * e0[0]));
+            if (!std::isfinite(sigma)) ok = false;
+          }
           if (std::abs(step[0]) < 0.005) break;
         }
+        if (ok && std::isfinite(max_sigma_px) && sigma > max_sigma_px) ok = false;
         out[x] = ok ? static_cast<float>(p[0]) : kNaNf;
       }
     }
@@ -415,12 +435,148 @@ cv::Mat LeftRightCheck(const cv::Mat& self, const cv::Mat& other, int sign, doub
 void ErodeDisparity(cv::Mat& disparity, int radius, int* kept) {
   if (radius <= 0) return;
   const cv::Mat valid = disparity == disparity;  // NaN != NaN
-  cv::Mat eroded;
-  cv::erode(valid, eroded,
+  // Holes of a few pixels inside the matched area (a rejected refinement, a failed check) are
+  // closed first: they are not silhouettes, and eroding around each would thin the map out.
+  cv::Mat closed, eroded;
+  cv::morphologyEx(valid, closed, cv::MORPH_CLOSE,
+                   cv::getStructuringElement(cv::MORPH_RECT, cv::Size(5, 5)), cv::Point(-1, -1), 1,
+                   cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::erode(closed, eroded,
             cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * radius + 1, 2 * radius + 1)),
             cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  eroded &= valid;
   disparity.setTo(kNaNf, eroded == 0);
   *kept = cv::countNonZero(eroded);
+}
+
+// A disparity map of one pyramid level brought to the next finer level (twice the size, given
+// as `size`): pyrDown's pixel i lies at the finer level's pixel 2 i, so the finer pixel x looks
+// up x / 2; bilinear where the four coarse neighbours have disparities within a pixel of each
+// other, else the nearest one; doubled. NaN where the nearest coarse pixel has none.
+cv::Mat UpsampleDisparity(const cv::Mat& coarse, cv::Size size) {
+  cv::Mat out(size, CV_32F, cv::Scalar(kNaNf));
+  for (int y = 0; y < size.height; ++y) {
+    float* o = out.ptr<float>(y);
+    const double cy = 0.5 * y;
+    const int y0 = std::min(static_cast<int>(cy), coarse.rows - 1);
+    const int y1 = std::min(y0 + 1, coarse.rows - 1);
+    const double fy = cy - y0;
+    const int yn = std::min(static_cast<int>(std::lround(cy)), coarse.rows - 1);
+    for (int x = 0; x < size.width; ++x) {
+      const double cx = 0.5 * x;
+      const int x0 = std::min(static_cast<int>(cx), coarse.cols - 1);
+      const int x1 = std::min(x0 + 1, coarse.cols - 1);
+      const double fx = cx - x0;
+      const int xn = std::min(static_cast<int>(std::lround(cx)), coarse.cols - 1);
+      const float nearest = coarse.at<float>(yn, xn);
+      if (!std::isfinite(nearest)) continue;
+      const float a = coarse.at<float>(y0, x0), b = coarse.at<float>(y0, x1);
+      const float c = coarse.at<float>(y1, x0), d = coarse.at<float>(y1, x1);
+      double value = nearest;
+      if (std::isfinite(a) && std::isfinite(b) && std::isfinite(c) && std::isfinite(d) &&
+          std::max({a, b, c, d}) - std::min({a, b, c, d}) <= 1.0f) {
+        value = (1 - fy) * ((1 - fx) * a + fx * b) + fy * ((1 - fx) * c + fx * d);
+      }
+      o[x] = static_cast<float>(2.0 * value);
+    }
+  }
+  return out;
+}
+
+// 255 where a (window x window) block around the pixel lies inside what the camera saw and its
+// grey levels have a standard deviation of at least min_grey.
+cv::Mat UsableBlocks(const cv::Mat& grey, const cv::Mat& seen, int window, double min_grey) {
+  cv::Mat f, mean, mean_sq;
+  grey.convertTo(f, CV_32F);
+  cv::boxFilter(f, mean, CV_32F, cv::Size(window, window));
+  cv::boxFilter(f.mul(f), mean_sq, CV_32F, cv::Size(window, window));
+  cv::Mat variance = mean_sq - mean.mul(mean);
+  cv::Mat textured = variance >= min_grey * min_grey;
+  cv::Mat eroded;
+  cv::erode(seen, eroded, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(window, window)),
+            cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  return eroded & textured;
+}
+
+// The coarse-to-fine disparities of a rectified pair (StereoOptions::pyramid_levels): semi-global
+// matching at the coarsest level of both views' image pyramids, where the low-frequency
+// variation of smooth skin (pigment, shading) spans a matching block, checked left against right;
+// then at each finer level the disparities doubled, refined by the slanted-window Gauss-Newton
+// (with its texture test: a disparity the window cannot measure is dropped) and checked again.
+// Returns the level-0 maps of both views (index 0 left, 1 right), NaN where no disparity
+// survived.
+std::array<cv::Mat, 2> CoarseToFineDisparities(const cv::Mat& left, const cv::Mat& right,
+                                               const cv::Mat& seen_left, const cv::Mat& seen_right,
+                                               const Rectification& rect,
+                                               const StereoOptions& options) {
+  const int levels = options.pyramid_levels;
+  std::vector<cv::Mat> pyramid[2], seen[2];
+  pyramid[0].push_back(left);
+  pyramid[1].push_back(right);
+  seen[0].push_back(seen_left);
+  seen[1].push_back(seen_right);
+  for (int level = 1; level <= levels; ++level) {
+    for (int view = 0; view < 2; ++view) {
+      cv::Mat down, seen_down;
+      cv::pyrDown(pyramid[view].back(), down);
+      // A coarse pixel was seen when every finer pixel it averages was.
+      cv::resize(seen[view].back(), seen_down, down.size(), 0, 0, cv::INTER_AREA);
+      pyramid[view].push_back(down);
+      seen[view].push_back(seen_down == 255);
+    }
+  }
+  const double scale = std::ldexp(1.0, levels);
+  const int min_disparity = static_cast<int>(std::floor(rect.min_disparity / scale)) - 1;
+  const int max_disparity =
+      static_cast<int>(std::ceil((rect.min_disparity + rect.disparity_count) / scale)) + 1;
+  const int disparity_count = (max_disparity - min_disparity + 15) / 16 * 16;
+  const int block = options.coarse_block_size;
+  const int area = block * block;
+  const cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(
+      min_disparity, disparity_count, block,
+      static_cast<int>(std::lround(options.penalty_small * area)),
+      static_cast<int>(std::lround(options.coarse_penalty_large * area)), -1,
+      options.prefilter_cap, options.uniqueness_ratio,
+      static_cast<int>(std::lround(options.speckle_window_px / (scale * scale))),
+      options.speckle_range_px, SgbmModeToCv(options.mode));
+  const cv::Mat& coarse_left = pyramid[0].back();
+  const cv::Mat& coarse_right = pyramid[1].back();
+  cv::Mat fixed_left, fixed_right, fixed_right_flipped, flipped_left, flipped_right;
+  sgbm->compute(coarse_left, coarse_right, fixed_left);
+  cv::flip(coarse_left, flipped_left, 1);
+  cv::flip(coarse_right, flipped_right, 1);
+  sgbm->compute(flipped_right, flipped_left, fixed_right_flipped);
+  cv::flip(fixed_right_flipped, fixed_right, 1);
+  int count = 0;
+  std::array<cv::Mat, 2> disparity;
+  disparity[0] = DisparityToFloat(
+      fixed_left, min_disparity,
+      UsableBlocks(coarse_left, seen[0].back(), block, options.coarse_min_texture_grey), &count);
+  disparity[1] = DisparityToFloat(
+      fixed_right, min_disparity,
+      UsableBlocks(coarse_right, seen[1].back(), block, options.coarse_min_texture_grey), &count);
+  {
+    const cv::Mat l = LeftRightCheck(disparity[0], disparity[1], -1, 1.0, &count);
+    const cv::Mat r = LeftRightCheck(disparity[1], disparity[0], +1, 1.0, &count);
+    disparity = {l, r};
+  }
+  for (int level = levels - 1; level >= 0; --level) {
+    cv::Mat grey[2];
+    for (int view = 0; view < 2; ++view) {
+      disparity[view] = UpsampleDisparity(disparity[view], pyramid[view][level].size());
+      disparity[view].setTo(kNaNf, seen[view][level] == 0);
+      pyramid[view][level].convertTo(grey[view], CV_32F);
+    }
+    // A doubled disparity is off by up to a pixel plus the coarse error.
+    RefineSubpixel(grey[0], grey[1], -1, options.coarse_refine_radius_px, disparity[0], 2.0,
+                   options.coarse_max_sigma_px);
+    RefineSubpixel(grey[1], grey[0], +1, options.coarse_refine_radius_px, disparity[1], 2.0,
+                   options.coarse_max_sigma_px);
+    const cv::Mat l = LeftRightCheck(disparity[0], disparity[1], -1, 1.0, &count);
+    const cv::Mat r = LeftRightCheck(disparity[1], disparity[0], +1, 1.0, &count);
+    disparity = {l, r};
+  }
+  return disparity;
 }
 
 // The depth map of view `view` of the rectified pair in `camera`'s undistorted grid.
@@ -559,6 +715,30 @@ PairMaps MatchPairDepth(const Camera& first, const Camera& second, const Image& 
                                           &report.consistent_left);
   cv::Mat disparity_right = LeftRightCheck(raw_right, raw_left, +1, options.left_right_tolerance_px,
                                            &report.consistent_right);
+  report.convert_seconds += watch.Seconds();
+  // Where the full-resolution matching had too little texture for its block, the coarse-to-fine
+  // one (checked between the views on its own) may give a pixel a disparity.
+  if (options.pyramid_levels > 0) {
+    watch = Stopwatch();
+    std::array<cv::Mat, 2> coarse = CoarseToFineDisparities(rect_left, rect_right, view_left.seen,
+                                                            view_right.seen, rect, options);
+    for (int view = 0; view < 2; ++view) {
+      cv::Mat& disparity = view == 0 ? disparity_left : disparity_right;
+      // The coarse matching's block spreads the face onto the backdrop by up to a coarse block
+      // radius at the silhouette: erode its map by that much, in level-0 pixels.
+      int kept = 0;
+      ErodeDisparity(coarse[view],
+                     (options.coarse_block_size / 2) << std::max(0, options.pyramid_levels - 1), &kept);
+      // Only where the full-resolution matching had too little texture to try: where it had
+      // texture and still found no consistent match, the view is occluded or the surface
+      // breaks, and the coarser matching would not do better.
+      cv::Mat untextured;
+      cv::bitwise_not((view == 0 ? view_left : view_right).usable, untextured);
+      coarse[view].copyTo(disparity, untextured);
+    }
+    report.refine_seconds += watch.Seconds();
+  }
+  watch = Stopwatch();
   ErodeDisparity(disparity_left, options.edge_erosion_px, &report.consistent_left);
   ErodeDisparity(disparity_right, options.edge_erosion_px, &report.consistent_right);
   DepthImage depth_left = DisparityToCameraDepth(left, disparity_left, rect, 0, options);
@@ -636,6 +816,31 @@ void StereoOptions::Check() const {
   if (edge_erosion_px < 0 || edge_erosion_px > 10) {
     throw InvalidInput(Field("edge_erosion_px") + " must be 0 to 10 (got " +
                        std::to_string(edge_erosion_px) + ")");
+  }
+  if (pyramid_levels < 0 || pyramid_levels > 4) {
+    throw InvalidInput(Field("pyramid_levels") + " must be 0 to 4 (got " +
+                       std::to_string(pyramid_levels) + ")");
+  }
+  if (coarse_block_size < 3 || coarse_block_size > 11 || coarse_block_size % 2 == 0) {
+    throw InvalidInput(Field("coarse_block_size") + " must be odd, 3 to 11 (got " +
+                       std::to_string(coarse_block_size) + ")");
+  }
+  if (!(coarse_penalty_large > penalty_small) || !std::isfinite(coarse_penalty_large)) {
+    throw InvalidInput(Field("coarse_penalty_large") + " must exceed penalty_small (got " +
+                       FormatNumber(coarse_penalty_large) + " and " +
+                       FormatNumber(penalty_small) + ")");
+  }
+  if (!(coarse_min_texture_grey >= 0.0) || !std::isfinite(coarse_min_texture_grey)) {
+    throw InvalidInput(Field("coarse_min_texture_grey") + " must be >= 0 (got " +
+                       FormatNumber(coarse_min_texture_grey) + ")");
+  }
+  if (coarse_refine_radius_px < 1 || coarse_refine_radius_px > 7) {
+    throw InvalidInput(Field("coarse_refine_radius_px") + " must be 1 to 7 (got " +
+                       std::to_string(coarse_refine_radius_px) + ")");
+  }
+  if (!(coarse_max_sigma_px > 0.0)) {
+    throw InvalidInput(Field("coarse_max_sigma_px") + " must be positive (got " +
+                       FormatNumber(coarse_max_sigma_px) + ")");
   }
   if (!(agreement_mm > 0.0) || !std::isfinite(agreement_mm)) {
     throw InvalidInput(Field("agreement_mm") + " must be positive (got " +

@@ -5,6 +5,10 @@
 // refinement of each disparity (slanted-window Gauss-Newton on the images: SGBM's parabola fit
 // clusters at whole pixels), a left-right consistency check, and conversion into a depth and a
 // normal map for both cameras; the maps a camera gets from its (up to two) pairs are combined.
+// Where the full-resolution blocks find too little texture (natural skin at 640x480: pores of a
+// tenth of a pixel, a few percent of pigment variation), a coarse-to-fine matching fills in
+// (StereoOptions::pyramid_levels): on the natural-skin face of tests/reconstruct/stereo_test.cc
+// it raises the face's coverage from 0.10-0.13 to 0.52-0.60 at a median error of 0.26-0.30 mm.
 //
 // Measured on the synthetic rig (4 cameras on a 70 degree arc at 500 mm, 640x480, baselines of
 // 202 mm, speckled skin, 1 grey level of noise; tests/reconstruct/stereo_test.cc): median depth
@@ -95,6 +99,22 @@ struct StereoOptions {
   // matching spreads the foreground's disparity onto the background by about a block radius.
   // 0 = off.
   int edge_erosion_px = 1;
+
+  // Coarse-to-fine matching for skin with little texture at the cameras' resolution (no
+  // make-up speckle): pixels the full-resolution matching leaves without a disparity get one
+  // from semi-global matching at pyramid level pyramid_levels (each level half the size of the
+  // one below: cv::pyrDown), where the skin's low-frequency pigment and shading fill a block of
+  // coarse_block_size, with the strong smoothness coarse_penalty_large (P2 per block area) and
+  // blocks of at least coarse_min_texture_grey of contrast; then, level by level, that disparity
+  // doubled and refined by the slanted-window Gauss-Newton over (2 coarse_refine_radius_px + 1)^2
+  // pixels, dropped where its standard error exceeds coarse_max_sigma_px (too little texture to
+  // measure it) or where the two views disagree by more than a pixel. 0 = off.
+  int pyramid_levels = 2;
+  int coarse_block_size = 5;
+  double coarse_penalty_large = 128.0;
+  double coarse_min_texture_grey = 1.0;
+  int coarse_refine_radius_px = 6;
+  double coarse_max_sigma_px = 0.25;
 
   // Combining a camera's maps from its two pairs: where both pairs give a depth, depths agreeing
   // within agreement_mm are averaged and disagreeing ones rejected; where only one pair gives a

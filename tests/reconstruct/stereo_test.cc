@@ -324,6 +324,68 @@ TEST_F(StereoFaceTest, RejectsInvalidInput) {
   EXPECT_THROW(MatchStereoPair(rig_->cameras[1], above, images_[1], images_[1]), InvalidInput);
 }
 
+// Natural skin (issue 17): no make-up speckle, pores of 0.07-0.17 mm (a tenth of a pixel here),
+// +-6 % mottled pigment, a subsurface-like softening, 2 grey levels of noise. At 640x480 almost
+// nothing is left for a 5 x 5 block at full resolution; the coarse-to-fine matching
+// (StereoOptions::pyramid_levels) finds the skin's low-frequency pigment and shading at a
+// quarter of the resolution and refines it level by level. Measured (pyramid_levels 0 against
+// the default 2): coverage of the face 0.10-0.13 against 0.52-0.60; with the coarse-to-fine
+// depth, median |error| 0.26-0.30 mm, p90 0.83-0.92 mm, above 2 mm 1.5-2.1 %, depth where the
+// truth is backdrop 0.7-2.3 % (the silhouette, as on speckled skin). The speckled face's median
+// is 0.055 mm: smooth skin at this resolution is measured five times less precisely.
+TEST(StereoNaturalSkinTest, CoarseToFineCoversSmoothSkin) {
+  const CanonicalFace face = LoadCanonicalFace();
+  const RefinedFace refined = RefineFace(face, 50000, 1);
+  FaceTextureOptions skin;
+  skin.speckle_coverage = 0.0;
+  skin.pore_diameter_mm = 0.12;
+  skin.pores_per_mm2 = 0.8;
+  skin.pore_darkness = 0.25;
+  skin.mottle = 0.06;
+  skin.subsurface_mm = 0.25;
+  skin.subsurface_mix = 0.5;
+  const Texture texture(MakeFaceTexture(face, skin));
+  TexturedMesh mesh;
+  mesh.positions_mm = MeshPositions(refined.mesh);
+  mesh.triangles = MeshTriangles(refined.mesh);
+  mesh.uv = refined.uv;
+  mesh.normals = VertexNormals(mesh.triangles, mesh.positions_mm);
+  const CameraRig rig = MakeArcRig();
+  const RigRenderer renderer(rig);
+  const std::vector<double> gains = MakeExposureGains(4, 0.35, 1);
+  std::vector<Image> images;
+  std::vector<TrueDepth> truth;
+  for (int c = 0; c < 4; ++c) {
+    SensorOptions sensor;
+    sensor.exposure = gains[c];
+    sensor.noise_sigma = 2.0;
+    sensor.noise_seed = NoiseSeed(1, c, 0);
+    const RenderedFrame frame = renderer.Render(c, mesh, texture, sensor);
+    images.push_back(frame.image);
+    truth.push_back(ResampleTrueDepth(rig.cameras[c], frame));
+  }
+  StereoOptions single;
+  single.pyramid_levels = 0;
+  const StereoDepth fine = ComputeStereoDepth(rig, images, single);
+  const StereoDepth coarse = ComputeStereoDepth(rig, images);  // the default: 2 levels
+  for (int c = 0; c < 4; ++c) {
+    const DepthComparison f = Compare(fine.cameras[c].depth_mm, truth[c]);
+    const DepthComparison k = Compare(coarse.cameras[c].depth_mm, truth[c]);
+    std::printf(
+        "natural skin %s: coverage %.3f single-scale, %.3f coarse-to-fine; |error| median "
+        "%.3f mm, p90 %.3f, above 2 mm %.4f, off the face %.4f\n",
+        rig.cameras[c].name.c_str(), f.coverage, k.coverage, k.median_mm, k.p90_mm, k.gross,
+        k.off_face);
+    EXPECT_LT(f.coverage, 0.2) << "the condition is meant to defeat single-scale matching";
+    EXPECT_GT(k.coverage, 0.40) << rig.cameras[c].name;
+    EXPECT_GT(k.coverage, 3.0 * f.coverage) << rig.cameras[c].name;
+    EXPECT_LT(k.median_mm, 0.45) << rig.cameras[c].name;
+    EXPECT_LT(k.p90_mm, 1.3) << rig.cameras[c].name;
+    EXPECT_LT(k.gross, 0.04) << rig.cameras[c].name;
+    EXPECT_LT(k.off_face, 0.04) << rig.cameras[c].name;
+  }
+}
+
 TEST(StereoOptionsTest, CheckNamesTheBadField) {
   EXPECT_NO_THROW(StereoOptions().Check());
   auto expect_bad = [](StereoOptions options, const std::string& field) {
@@ -352,6 +414,24 @@ TEST(StereoOptionsTest, CheckNamesTheBadField) {
   o = StereoOptions();
   o.pairs = {{2, 2}};
   expect_bad(o, "pairs");
+  o = StereoOptions();
+  o.pyramid_levels = 5;
+  expect_bad(o, "pyramid_levels");
+  o = StereoOptions();
+  o.coarse_block_size = 4;
+  expect_bad(o, "coarse_block_size");
+  o = StereoOptions();
+  o.coarse_penalty_large = 2.0;
+  expect_bad(o, "coarse_penalty_large");
+  o = StereoOptions();
+  o.coarse_refine_radius_px = 0;
+  expect_bad(o, "coarse_refine_radius_px");
+  o = StereoOptions();
+  o.coarse_max_sigma_px = 0.0;
+  expect_bad(o, "coarse_max_sigma_px");
+  o = StereoOptions();
+  o.coarse_min_texture_grey = NAN;
+  expect_bad(o, "coarse_min_texture_grey");
   o = StereoOptions();
   o.normal_radius_px = 0;
   expect_bad(o, "normal_radius_px");
