@@ -464,7 +464,10 @@ ReconstructEvaluation EvaluateReconstruct(const std::string& session_folder,
   // The reference frame: geometry and coverage.
   const PositionsD true_reference = ToDouble(truth_sequence.Frame(reference_truth));
   {
-    const Mesh reference = ReadUncheckedMesh(reference_path);
+    VertexProperties reference_properties;
+    MeshReadOptions read;
+    read.check = false;
+    const Mesh reference = ReadMesh(reference_path, read, nullptr, &reference_properties);
     const Triangles reference_triangles = MeshTriangles(reference);
     if (reference_triangles.rows() == 0) throw InvalidInput(reference_path + " has no triangles");
     const PositionsD reference_positions =
@@ -474,6 +477,26 @@ ReconstructEvaluation EvaluateReconstruct(const std::string& session_folder,
     const SurfaceLocator true_surface(true_triangles, true_reference);
     const SurfaceDistances d = MeasureToSurface(true_surface, reference_positions);
     r.reference_geometry = ComputeDistanceStats(d.distance, d.signed_distance);
+    // Measured and filled vertices apart (reconstruct's `measured` property, when present).
+    r.measured_vertices = r.reference_vertices;
+    r.measured_geometry = r.reference_geometry;
+    if (const std::vector<uint8_t>* measured = reference_properties.Uchar("measured");
+        measured && measured->size() == d.distance.size()) {
+      std::vector<double> distance[2], signed_distance[2];
+      for (size_t v = 0; v < measured->size(); ++v) {
+        const int k = (*measured)[v] ? 0 : 1;
+        distance[k].push_back(d.distance[v]);
+        signed_distance[k].push_back(d.signed_distance[v]);
+      }
+      r.measured_vertices = static_cast<int>(distance[0].size());
+      r.filled_vertices = static_cast<int>(distance[1].size());
+      if (!distance[0].empty()) {
+        r.measured_geometry = ComputeDistanceStats(distance[0], signed_distance[0]);
+      }
+      if (!distance[1].empty()) {
+        r.filled_geometry = ComputeDistanceStats(distance[1], signed_distance[1]);
+      }
+    }
     r.reference_signed_error_mm = d.signed_distance;
 
     // Rigid refit: point-to-point ICP of the reference vertices onto their closest true points.
@@ -665,6 +688,12 @@ std::string ReconstructEvaluation::ToText() const {
     << ", mean signed " << FormatFixed(reference_geometry.mean_signed_mm, 3) << "; tracked RMS "
     << FormatFixed(tracked_geometry.rms_mm, 3) << ", p95 " << FormatFixed(tracked_geometry.p95_mm, 3)
     << ", max " << FormatFixed(tracked_geometry.max_mm, 3) << "\n";
+  if (filled_vertices > 0) {
+    s << "measured/filled " << measured_vertices << " measured vertices RMS "
+      << FormatFixed(measured_geometry.rms_mm, 3) << " mm (p95 " << FormatFixed(measured_geometry.p95_mm, 3)
+      << "), " << filled_vertices << " filled RMS " << FormatFixed(filled_geometry.rms_mm, 3)
+      << " mm (p95 " << FormatFixed(filled_geometry.p95_mm, 3) << ")\n";
+  }
   s << "refit          reference RMS " << FormatFixed(reference_geometry_refit.rms_mm, 3)
     << " mm after a rigid refit onto the truth (" << FormatFixed(refit_rotation_deg, 3) << " deg, "
     << FormatFixed(refit_translation_mm, 3) << " mm at the centroid)\n";
@@ -747,6 +776,10 @@ nlohmann::json EvaluationJson(const ReconstructEvaluation& r,
       {"vertices", r.reference_vertices},
       {"geometry", StatsJson(r.reference_geometry, true)},
       {"geometry_after_rigid_refit", StatsJson(r.reference_geometry_refit, true)},
+      {"measured_vertices", r.measured_vertices},
+      {"filled_vertices", r.filled_vertices},
+      {"geometry_measured", StatsJson(r.measured_geometry, true)},
+      {"geometry_filled", StatsJson(r.filled_geometry, true)},
       {"refit_rotation_deg", r.refit_rotation_deg},
       {"refit_translation_at_centroid_mm", r.refit_translation_mm},
       {"seen_area_fraction", r.seen_area_fraction},

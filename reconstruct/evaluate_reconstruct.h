@@ -183,6 +183,12 @@ struct ReconstructEvaluation {
   // to the true surface (the picture's colours).
   DistanceStats reference_geometry;
   std::vector<double> reference_signed_error_mm;
+  // The reference's vertices apart by reference.ply's `measured` property (all measured, and
+  // filled_vertices 0, when the file has none): stereo-supported and filled surface.
+  int measured_vertices = 0;
+  int filled_vertices = 0;
+  DistanceStats measured_geometry;
+  DistanceStats filled_geometry;
   // After the rigid refit; the refit's rotation (degrees) and translation (mm) in the true world.
   DistanceStats reference_geometry_refit;
   double refit_rotation_deg = 0.0;

@@ -1,5 +1,6 @@
 #include "reconstruct/mesh_cleanup.h"
 
+#include <Eigen/Eigenvalues>
 #include <OpenMesh/Core/Geometry/QuadricT.hh>
 #include <OpenMesh/Tools/Decimater/DecimaterT.hh>
 #include <OpenMesh/Tools/Decimater/ModBaseT.hh>
@@ -493,7 +494,34 @@ void Decimate(Mesh& mesh, const MeshCleanupOptions& options) {
 
 }  // namespace
 
+std::vector<uint8_t> MeasuredVertices(const Mesh& mesh, const PositionsF& support_points_mm,
+                                      double max_distance_mm) {
+  std::vector<uint8_t> measured(mesh.n_vertices(), 0);
+  if (support_points_mm.rows() == 0) return measured;
+  const PointCloud cloud{support_points_mm};
+  const PointTree tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  const float limit = static_cast<float>(max_distance_mm);
+  for (const auto vh : mesh.vertices()) {
+    const auto p = mesh.point(vh);
+    const float query[3] = {static_cast<float>(p[0]), static_cast<float>(p[1]),
+                            static_cast<float>(p[2])};
+    size_t index = 0;
+    float squared = 0.0f;
+    tree.knnSearch(query, 1, &index, &squared);
+    measured[vh.idx()] = std::sqrt(squared) <= limit ? 1 : 0;
+  }
+  return measured;
+}
+
 void MeshCleanupOptions::Check() const {
+  if (!(fill_distance_mm >= 0.0) || !std::isfinite(fill_distance_mm)) {
+    throw InvalidInput(Field("fill_distance_mm") + " must be >= 0 (got " +
+                       FormatNumber(fill_distance_mm) + ")");
+  }
+  if (!(fill_max_angle_degrees > 0.0 && fill_max_angle_degrees < 180.0)) {
+    throw InvalidInput(Field("fill_max_angle_degrees") + " must be in (0, 180) (got " +
+                       FormatNumber(fill_max_angle_degrees) + ")");
+  }
   if (!(max_distance_mm > 0.0) || !std::isfinite(max_distance_mm)) {
     throw InvalidInput(Field("max_distance_mm") + " must be positive (got " +
                        FormatNumber(max_distance_mm) + ")");
@@ -519,8 +547,8 @@ void MeshCleanupOptions::Check() const {
 std::string MeshCleanupReport::Summary() const {
   std::ostringstream out;
   out << "mesh cleanup: " << input_vertices << " vertices, " << input_faces << " faces in; removed "
-      << far_faces << " faces far from the points (" << bridged_faces << " more in "
-      << bridged_gaps << " small enclosed gaps kept), " << small_component_faces << " in "
+      << far_faces << " faces far from the points (" << filled_faces << " filled, "
+      << bridged_faces << " more in " << bridged_gaps << " small enclosed gaps kept), " << small_component_faces << " in "
       << std::max(0, components - 1) << " smaller components, "
       << nonmanifold_edge_faces + nonmanifold_vertex_faces + reader_nonmanifold_faces
       << " at non-manifold edges or vertices, " << degenerate_faces << " degenerate; "
@@ -602,11 +630,65 @@ Mesh CleanupMesh(const Mesh& mesh, const PositionsF& support_points_mm,
     nearest = std::min(nearest, distance[v]);
   }
   const float limit = static_cast<float>(options.max_distance_mm);
+  // Step 2a: vertices beyond max_distance_mm but within fill_distance_mm of the points, with
+  // points all around them (not at the outline, where Poisson's hull wraps away), stay as filled
+  // surface.
+  std::vector<uint8_t> fillable(n, 0);
+  if (options.fill_distance_mm > options.max_distance_mm) {
+    const float reach = static_cast<float>(options.fill_distance_mm);
+    const float search = 2.5f * reach;
+    const double max_gap = options.fill_max_angle_degrees * M_PI / 180.0;
+    std::vector<std::pair<size_t, float>> found;
+    std::vector<double> angles;
+    nanoflann::SearchParams params;
+    params.sorted = false;
+    for (int v = 0; v < n; ++v) {
+      if (!used[v] || !(distance[v] > limit) || distance[v] > reach) continue;
+      const Eigen::Vector3d p = soup.P(v);
+      const float query[3] = {static_cast<float>(p.x()), static_cast<float>(p.y()),
+                              static_cast<float>(p.z())};
+      found.clear();
+      tree.radiusSearch(query, search * search, found, params);
+      if (found.size() < 8) continue;
+      // At most 512 of them (every k-th), for the tangent plane and the directions.
+      const size_t step = std::max<size_t>(1, found.size() / 512);
+      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+      int count = 0;
+      for (size_t i = 0; i < found.size(); i += step, ++count) {
+        mean += support_points_mm.row(found[i].first).transpose().cast<double>();
+      }
+      mean /= count;
+      Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+      for (size_t i = 0; i < found.size(); i += step) {
+        const Eigen::Vector3d q =
+            support_points_mm.row(found[i].first).transpose().cast<double>() - mean;
+        covariance += q * q.transpose();
+      }
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(covariance);
+      const Eigen::Vector3d u = eigen.eigenvectors().col(2), w = eigen.eigenvectors().col(1);
+      angles.clear();
+      for (size_t i = 0; i < found.size(); i += step) {
+        const Eigen::Vector3d q =
+            support_points_mm.row(found[i].first).transpose().cast<double>() - p;
+        angles.push_back(std::atan2(q.dot(w), q.dot(u)));
+      }
+      std::sort(angles.begin(), angles.end());
+      double gap = angles.front() + 2.0 * M_PI - angles.back();
+      for (size_t i = 1; i < angles.size(); ++i) gap = std::max(gap, angles[i] - angles[i - 1]);
+      fillable[v] = gap <= max_gap;
+    }
+  }
   std::vector<uint8_t> far(soup.triangles.size(), 0);
   for (size_t f = 0; f < soup.triangles.size(); ++f) {
     if (!soup.alive[f]) continue;
     const auto& t = soup.triangles[f];
-    far[f] = distance[t[0]] > limit || distance[t[1]] > limit || distance[t[2]] > limit;
+    for (int v : t) {
+      if (distance[v] > limit && !fillable[v]) far[f] = 1;
+    }
+    if (!far[f] && (distance[t[0]] > limit || distance[t[1]] > limit || distance[t[2]] > limit)) {
+      ++report.filled_faces;
+      report.filled_area_mm2 += soup.Area(static_cast<int>(f));
+    }
   }
   KeepEnclosedGaps(soup, far, options, report);
   for (size_t f = 0; f < soup.triangles.size(); ++f) {

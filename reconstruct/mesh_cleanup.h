@@ -59,6 +59,15 @@ struct MeshCleanupOptions {
   // opening seen whole by the cameras can be shorter (an adult's is about 30 mm around): lower
   // it (e.g. to 20 mm) to keep such one open.
   double max_hole_perimeter_mm = 40.0;
+  // Filling (0 = off): a vertex farther than max_distance_mm from every point but within
+  // fill_distance_mm of some stays when points surround it: seen from the vertex in the points'
+  // tangent plane, the points within 2.5 fill_distance_mm leave no empty angle wider than
+  // fill_max_angle_degrees (at the outline, with points on one side only, the empty angle is
+  // about 180 degrees). There the stereo has gaps (little texture, a shadow, a glint) and
+  // Poisson's surface spans them from the oriented points around; such vertices are filled, not
+  // measured (MeasuredVertices).
+  double fill_distance_mm = 0.0;
+  double fill_max_angle_degrees = 120.0;
   // Keep only the connected component of largest area (false = keep every component that
   // survives the trimming).
   bool keep_largest_component = true;
@@ -85,6 +94,10 @@ struct MeshCleanupReport {
   int far_faces = 0;
   // Enclosed gaps of far faces that stayed (step 2), their faces (not counted in far_faces) and
   // area (mm^2, before decimation).
+  // Faces kept by the filling (step 2a) with a vertex beyond max_distance_mm, and their area
+  // (mm^2, before decimation).
+  int filled_faces = 0;
+  double filled_area_mm2 = 0.0;
   int bridged_gaps = 0;
   int bridged_faces = 0;
   double bridged_area_mm2 = 0.0;
@@ -129,5 +142,10 @@ std::vector<BoundaryLoop> FindBoundaryLoops(const Mesh& mesh);
 // unit or frame mismatch between mesh and points is the usual cause).
 Mesh CleanupMesh(const Mesh& mesh, const PositionsF& support_points_mm,
                  const MeshCleanupOptions& options = {}, MeshCleanupReport* report = nullptr);
+
+// 1 for each vertex of `mesh` within max_distance_mm of a supporting point (measured), 0 for
+// the others (filled: the surface there is Poisson's interpolation, not a measurement).
+std::vector<uint8_t> MeasuredVertices(const Mesh& mesh, const PositionsF& support_points_mm,
+                                      double max_distance_mm);
 
 }  // namespace facecap

@@ -14,6 +14,7 @@
 #include "capture/video.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "core/geometry.h"
 #include "core/json_file.h"
 #include "core/log.h"
 #include "core/mesh_io.h"
@@ -212,6 +213,8 @@ nlohmann::json ResultJson(const ReconstructResult& r, const SessionConfig& sessi
   j["poisson_vertices"] = r.poisson_vertices;
   j["cleanup"] = {{"input_vertices", r.cleanup.input_vertices},
                   {"far_faces", r.cleanup.far_faces},
+                  {"filled_faces", r.cleanup.filled_faces},
+                  {"filled_area_mm2", r.cleanup.filled_area_mm2},
                   {"bridged_gaps", r.cleanup.bridged_gaps},
                   {"bridged_faces", r.cleanup.bridged_faces},
                   {"bridged_area_mm2", r.cleanup.bridged_area_mm2},
@@ -226,6 +229,10 @@ nlohmann::json ResultJson(const ReconstructResult& r, const SessionConfig& sessi
                   {"output_faces", r.cleanup.output_faces}};
   j["vertices"] = r.vertices;
   j["faces"] = r.faces;
+  // Vertices farther than cleanup.max_distance_mm from every fused point: Poisson's surface
+  // spanning a gap of the stereo (reference.ply's vertex property `measured` = 0).
+  j["filled_vertices"] = r.filled_vertices;
+  j["filled_area_fraction"] = r.filled_area_fraction;
   j["frames"] = nlohmann::json::array();
   for (const TrackingFrameQuality& q : r.quality) {
     j["frames"].push_back({{"frame", q.frame},
@@ -264,7 +271,9 @@ std::string ReconstructResult::ToText() const {
   for (int v : stereo_valid_pixels) s << " " << v;
   s << "\n";
   s << "reference mesh  " << fused_points << " fused points, Poisson " << poisson_vertices
-    << " vertices, cleaned to " << vertices << " vertices / " << faces << " faces\n";
+    << " vertices, cleaned to " << vertices << " vertices / " << faces << " faces ("
+    << filled_vertices << " filled, " << FormatFixed(100.0 * filled_area_fraction, 1)
+    << " % of the area)\n";
   if (!quality.empty()) {
     double coverage = 0.0, residual = 0.0;
     for (const TrackingFrameQuality& q : quality) {
@@ -455,6 +464,25 @@ ReconstructResult RunReconstructStage(const std::string& session_or_yaml,
         CleanupMesh(poisson, fused.positions_mm.cast<float>(), options.cleanup, &r.cleanup);
     r.vertices = static_cast<int>(reference.n_vertices());
     r.faces = static_cast<int>(reference.n_faces());
+    // Which vertices stereo measured and which the cleanup's filling spans (written beside the
+    // positions, so that nothing downstream mistakes a filled region for a measured one).
+    VertexProperties measured_property;
+    {
+      std::vector<uint8_t> measured = MeasuredVertices(reference, fused.positions_mm.cast<float>(),
+                                                       options.cleanup.max_distance_mm);
+      const Eigen::VectorXd areas =
+          VertexAreas(MeshTriangles(reference), MeshPositions(reference));
+      double total_area = 0.0, filled_area = 0.0;
+      for (size_t v = 0; v < measured.size(); ++v) {
+        total_area += areas[v];
+        if (!measured[v]) {
+          ++r.filled_vertices;
+          filled_area += areas[v];
+        }
+      }
+      r.filled_area_fraction = total_area > 0.0 ? filled_area / total_area : 0.0;
+      measured_property.AddUchar("measured", std::move(measured));
+    }
     r.cleanup_seconds = step.Seconds();
     LogInfo("reconstruct: reference mesh: " + r.cleanup.Summary());
 
@@ -474,8 +502,8 @@ ReconstructResult RunReconstructStage(const std::string& session_or_yaml,
     r.tracking_seconds = step.Seconds();
 
     // 5. Outputs.
-    WriteMesh(out.File("reference.ply"), reference);
-    WriteMesh(out.File("sequence.ply"), tracked.sequence.FrameMesh(0));
+    WriteMesh(out.File("reference.ply"), reference, measured_property);
+    WriteMesh(out.File("sequence.ply"), tracked.sequence.FrameMesh(0), measured_property);
     WriteSequencePc2(out.File("sequence.pc2"), tracked.sequence, r.first_frame);
     const int overlay_camera = options.overlay_camera >= 0 ? options.overlay_camera : r.cameras / 2;
     WritePng(out.File("overlay.png"),

@@ -15,7 +15,9 @@
 //      frames streamed from the videos.
 //
 // Output, SESSION/reconstruct/ (written under a temporary name, renamed when complete):
-//   reference.ply        the reference mesh (before tracking)
+//   reference.ply        the reference mesh (before tracking); vertex property `measured`: 1
+//                        where stereo points support the vertex, 0 where the surface is
+//                        Poisson's filling of a gap (MeshCleanupOptions::fill_distance_mm)
 //   sequence.ply         the tracked sequence's topology (frame 0's positions)
 //   sequence.pc2         every frame's positions; PC2 start frame = first_frame, rate = fps
 //   reconstruct.json     the figures of every step: range, rig check, stereo, fusion, cleanup,
@@ -82,6 +84,7 @@ struct ReconstructOptions {
   static MeshCleanupOptions DefaultCleanup() {
     MeshCleanupOptions o;
     o.max_distance_mm = 1.0;
+    o.fill_distance_mm = 6.0;
     o.target_vertices = 20000;
     return o;
   }
@@ -106,6 +109,11 @@ struct ReconstructResult {
   MeshCleanupReport cleanup;
   int vertices = 0;
   int faces = 0;
+  // Reference vertices no fused point lies within cleanup.max_distance_mm of (the filling's:
+  // reference.ply and sequence.ply carry a uchar vertex property `measured`, 0 for them), and
+  // their share of the mesh's area.
+  int filled_vertices = 0;
+  double filled_area_fraction = 0.0;
   // Tracking.
   std::vector<TrackingFrameQuality> quality;
   // Wall seconds.

@@ -427,6 +427,12 @@ TEST(MeshCleanupOptionsTest, CheckNamesTheBadField) {
   expect_bad(o, "max_hole_perimeter_mm");
   o.max_hole_perimeter_mm = 0.0;
   EXPECT_NO_THROW(o.Check());
+  o = MeshCleanupOptions();
+  o.fill_distance_mm = -1.0;
+  expect_bad(o, "fill_distance_mm");
+  o = MeshCleanupOptions();
+  o.fill_max_angle_degrees = 180.0;
+  expect_bad(o, "fill_max_angle_degrees");
 }
 
 // Gaps in the supporting points, as stereo leaves them: a paraboloid cap (a stand-in for Poisson's
@@ -549,6 +555,47 @@ TEST(MeshCleanupGapsTest, SmallEnclosedGapsStayTheMouthAndTheOutlineStayOpen) {
     const Mesh mesh = CleanupMesh(cap.mesh, points, options, &report);
     EXPECT_EQ(FindBoundaryLoops(mesh).size(), 2u);
     EXPECT_EQ(report.bridged_gaps, 3);
+  }
+  {
+    SCOPED_TRACE("filling spans gaps the points surround, marks them, and leaves the outline");
+    MeshCleanupOptions options = base;
+    options.max_hole_perimeter_mm = 0.0;  // filling alone
+    options.fill_distance_mm = 10.0;      // beyond the largest gap's half width (7.5 mm)
+    MeshCleanupReport report;
+    const Mesh mesh = CleanupMesh(cap.mesh, points, options, &report);
+    EXPECT_NO_THROW(CheckMesh(mesh, "cleaned"));
+    const std::vector<BoundaryLoop> loops = FindBoundaryLoops(mesh);
+    ASSERT_EQ(loops.size(), 1u) << "every gap is filled";
+    // The outline is where the points end: Poisson's hull beyond it has points on one side only.
+    EXPECT_NEAR(loops[0].perimeter_mm, 1.15 * 2 * M_PI * (30.0 + d), 0.1 * 2 * M_PI * 30.0);
+    for (const auto vh : mesh.vertices()) {
+      const Eigen::Vector3d p = mesh.point(vh);
+      ASSERT_LT(std::hypot(p.x(), p.y()), 30.0 + 2.0 * d);
+    }
+    EXPECT_GT(report.filled_faces, 0);
+    // Filled vertices are those in the gaps, farther than max_distance_mm from the points.
+    const std::vector<uint8_t> measured = MeasuredVertices(mesh, points, d);
+    double filled_area = 0.0;
+    int filled = 0;
+    for (const auto vh : mesh.vertices()) {
+      const Eigen::Vector3d p = mesh.point(vh);
+      bool deep_in_gap = false, outside_gaps = true;
+      for (const Gap& g : gaps) {
+        const double r = std::hypot((p.x() - g.x) / g.rx, (p.y() - g.y) / g.ry);
+        deep_in_gap |= r < 0.5;
+        outside_gaps &= r > 1.0;
+      }
+      if (deep_in_gap) EXPECT_EQ(measured[vh.idx()], 0) << p.transpose();
+      if (outside_gaps) EXPECT_EQ(measured[vh.idx()], 1) << p.transpose();
+      filled += !measured[vh.idx()];
+    }
+    for (const Gap& g : gaps) filled_area += M_PI * (g.rx - shrink) * (g.ry - shrink);
+    EXPECT_GT(filled, 0);
+    // The filled faces cover about the gaps' area inside max_distance_mm of their rims.
+    EXPECT_NEAR(report.filled_area_mm2, filled_area, 0.35 * filled_area);
+    options.fill_distance_mm = 6.0;  // below the two large gaps' half widths
+    const Mesh partly = CleanupMesh(cap.mesh, points, options, &report);
+    EXPECT_EQ(FindBoundaryLoops(partly).size(), 3u) << "the two large gaps stay open";
   }
 }
 
