@@ -119,6 +119,8 @@ add_dependencies(animate_stage_test facecap)
 facecap_add_test(run_config_test app/run_config_test.cc LIBS facecap_pipeline)
 facecap_add_test(pipeline_test app/pipeline_test.cc LIBS facecap_pipeline)
 facecap_add_test(run_cli_test app/run_cli_test.cc LIBS facecap_capture)
+facecap_add_test(run_natural_cli_test app/run_natural_cli_test.cc
+  LIBS facecap_capture nlohmann_json::nlohmann_json)
 facecap_add_test(stage_options_test app/stage_options_test.cc
   LIBS facecap_pipeline nlohmann_json::nlohmann_json)
 # Retargeting (animate/retarget.h) and the target faces (capture/target_face.h); its CLI part
