@@ -342,6 +342,8 @@ std::vector<KeyEntry> MakeTable() {
                   "visibility: occlusion tolerance, mm"),
       FACECAP_NUM(double, reconstruct, tracking.image_margin_px, 0, 1e4,
                   "projections closer to the image border are not used, px"),
+      FACECAP_NUM(int, reconstruct, tracking.large_patch_radius_px, 0, 30,
+                  "where the flow's patch has too little texture: Lucas-Kanade over windows of this radius, px (0 = off)"),
       FACECAP_NUM(int, reconstruct, tracking.patch_radius_px, 0, 50,
                   "flow check patch radius, px (0 = no test)"),
       FACECAP_NUM(double, reconstruct, tracking.min_gradient, 0, 255,

@@ -325,6 +325,84 @@ Eigen::Vector2d CheckedFlow(const GreyFrame& from, const cv::Mat& to, const cv::
   return f;
 }
 
+// Whether the (2 radius + 1)^2 window of `from` around u, moved by the translation f, supports
+// that flow vector: texture in every direction (as in CheckedFlow, the smaller eigenvalue of the
+// structure tensor as a gradient RMS, >= min_gradient) and a zero-mean normalised
+// cross-correlation with `to` of at least min_correlation.
+bool WindowSupportsFlow(const GreyFrame& from, const cv::Mat& to, const Eigen::Vector2d& u,
+                        const Eigen::Vector2d& f, int radius, double min_gradient,
+                        double min_correlation) {
+  double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0, gxx = 0, gxy = 0, gyy = 0;
+  int count = 0;
+  for (int dy = -radius; dy <= radius; ++dy) {
+    for (int dx = -radius; dx <= radius; ++dx) {
+      const double x = u.x() + dx, y = u.y() + dy;
+      const double a = SampleGrey(from.grey, x, y);
+      const double b = SampleGrey(to, x + f.x(), y + f.y());
+      if (!std::isfinite(a) || !std::isfinite(b)) return false;
+      const double ix = SampleFloat(from.dx, x, y), iy = SampleFloat(from.dy, x, y);
+      sa += a;
+      sb += b;
+      saa += a * a;
+      sbb += b * b;
+      sab += a * b;
+      gxx += ix * ix;
+      gxy += ix * iy;
+      gyy += iy * iy;
+      ++count;
+    }
+  }
+  gxx /= count;
+  gxy /= count;
+  gyy /= count;
+  const double weakest =
+      0.5 * (gxx + gyy) - std::sqrt(0.25 * (gxx - gyy) * (gxx - gyy) + gxy * gxy);
+  if (!(weakest >= min_gradient * min_gradient)) return false;
+  const double var_a = saa / count - (sa / count) * (sa / count);
+  const double var_b = sbb / count - (sb / count) * (sb / count);
+  const double cov = sab / count - (sa / count) * (sb / count);
+  return var_a > 0 && var_b > 0 && cov / std::sqrt(var_a * var_b) >= min_correlation;
+}
+
+// Flow vectors for the pixels `points` of `from` into `to` where the small patch of the dense
+// flow's test has too little texture (TrackingOptions::large_patch_radius_px): pyramidal
+// Lucas-Kanade (cv::calcOpticalFlowPyrLK) over (2 R + 1)^2 windows started at `starts`, each
+// result checked by WindowSupportsFlow on that window with the gradient threshold lowered as the
+// window grows (a translation's standard error falls with the square root of the pixel count:
+// min_gradient (2 r + 1) / (2 R + 1)). NaN where it fails.
+std::vector<Eigen::Vector2d> LargeWindowFlow(const GreyFrame& from, const cv::Mat& to,
+                                             const std::vector<Eigen::Vector2d>& points,
+                                             const std::vector<Eigen::Vector2d>& starts,
+                                             const TrackingOptions& options) {
+  std::vector<Eigen::Vector2d> result(points.size(), Eigen::Vector2d(kNaN, kNaN));
+  if (points.empty()) return result;
+  const int radius = options.large_patch_radius_px;
+  std::vector<cv::Point2f> from_points(points.size()), to_points(points.size());
+  for (size_t i = 0; i < points.size(); ++i) {
+    from_points[i] = cv::Point2f(static_cast<float>(points[i].x()), static_cast<float>(points[i].y()));
+    to_points[i] = cv::Point2f(static_cast<float>(starts[i].x()), static_cast<float>(starts[i].y()));
+  }
+  std::vector<uint8_t> status;
+  std::vector<float> error;
+  cv::calcOpticalFlowPyrLK(
+      from.grey, to, from_points, to_points, status, error,
+      cv::Size(2 * radius + 1, 2 * radius + 1), 2,
+      cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01),
+      cv::OPTFLOW_USE_INITIAL_FLOW);
+  const double min_gradient =
+      options.min_gradient * (2.0 * options.patch_radius_px + 1.0) / (2.0 * radius + 1.0);
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (!status[i]) continue;
+    const Eigen::Vector2d f(to_points[i].x - points[i].x(), to_points[i].y - points[i].y());
+    if (!f.allFinite()) continue;
+    if (WindowSupportsFlow(from, to, points[i], f, radius, min_gradient,
+                           options.min_correlation)) {
+      result[i] = points[i] + f;
+    }
+  }
+  return result;
+}
+
 // Zero-mean normalised cross-correlation of the (2 r + 1)^2 patch of `from` around `a` with
 // the patch of `to` around `b` (translation only); NaN where a patch leaves the image or is
 // uniform.
@@ -719,6 +797,8 @@ void TrackingOptions::Check() const {
           image_margin_px, "must be non-negative");
   Require(patch_radius_px >= 0 && patch_radius_px <= 20, "patch_radius_px", patch_radius_px,
           "must be in [0, 20]");
+  Require(large_patch_radius_px >= 0 && large_patch_radius_px <= 30, "large_patch_radius_px",
+          large_patch_radius_px, "must be 0 to 30");
   Require(std::isfinite(min_gradient) && min_gradient >= 0, "min_gradient", min_gradient,
           "must be non-negative");
   Require(std::isfinite(min_correlation) && min_correlation >= -1 && min_correlation <= 1,
@@ -950,13 +1030,27 @@ TrackingResult TrackMesh(const CameraRig& rig, TrackingFrameSource& frames,
       sequential_flow[c] = ComputeFlow(*dis[c], previous_frames[c].grey, current_images[c],
                                        sequential_region[c], cv::Mat());
       sequential[c].assign(n, missing);
+      std::vector<int> retry;
+      std::vector<Eigen::Vector2d> retry_points, retry_starts;
       for (int v = 0; v < n; ++v) {
         if (!view.visible[v]) continue;
         const Eigen::Vector2d f = CheckedFlow(
             previous_frames[c], current_images[c], sequential_flow[c], sequential_region[c],
             view.pixels[v], options.patch_radius_px, options.min_gradient, options.min_correlation);
-        if (f.allFinite()) sequential[c][v] = view.pixels[v] + f;
+        if (f.allFinite()) {
+          sequential[c][v] = view.pixels[v] + f;
+        } else if (options.large_patch_radius_px > 0) {
+          // Started where the dense flow points (its interpolation), else where the vertex was.
+          const Eigen::Vector2d g =
+              SampleFlow(sequential_flow[c], sequential_region[c], view.pixels[v]);
+          retry.push_back(v);
+          retry_points.push_back(view.pixels[v]);
+          retry_starts.push_back(view.pixels[v] + (g.allFinite() ? g : Eigen::Vector2d::Zero()));
+        }
       }
+      const std::vector<Eigen::Vector2d> found = LargeWindowFlow(
+          previous_frames[c], current_images[c], retry_points, retry_starts, options);
+      for (size_t i = 0; i < retry.size(); ++i) sequential[c][retry[i]] = found[i];
     });
     const PositionsD& smoothness_reference =
         options.smoothness_reference == SmoothnessReference::kReferenceFrame ? reference : previous;
@@ -1014,15 +1108,37 @@ TrackingResult TrackMesh(const CameraRig& rig, TrackingFrameSource& frames,
       }
       observed[c].assign(n, missing);
       seen[c].assign(n, 0);
+      // The anchor observations: the dense flow's where its patch test passes, else (with
+      // large_patch_radius_px) the large window's, started at the sequential observation.
+      std::vector<Eigen::Vector2d> anchor_pixel(n, missing);
+      if (options.anchor_weight > 0) {
+        std::vector<int> retry;
+        std::vector<Eigen::Vector2d> retry_points, retry_starts;
+        for (int v = 0; v < n; ++v) {
+          seen[c][v] = previous_views[c].visible[v] && predicted_view.visible[v];
+          if (!seen[c][v] || !sequential[c][v].allFinite() || !anchor.visible[v]) continue;
+          const Eigen::Vector2d f = CheckedFlow(anchor_frames[c], current_images[c], anchor_flow,
+                                                region, anchor.pixels[v], options.patch_radius_px,
+                                                options.min_gradient, options.min_correlation);
+          if (f.allFinite()) {
+            anchor_pixel[v] = anchor.pixels[v] + f;
+          } else if (options.large_patch_radius_px > 0) {
+            retry.push_back(v);
+            retry_points.push_back(anchor.pixels[v]);
+            retry_starts.push_back(sequential[c][v]);
+          }
+        }
+        const std::vector<Eigen::Vector2d> found = LargeWindowFlow(
+            anchor_frames[c], current_images[c], retry_points, retry_starts, options);
+        for (size_t i = 0; i < retry.size(); ++i) anchor_pixel[retry[i]] = found[i];
+      }
       for (int v = 0; v < n; ++v) {
         seen[c][v] = previous_views[c].visible[v] && predicted_view.visible[v];
         if (!seen[c][v] || !sequential[c][v].allFinite()) continue;
         Eigen::Vector2d u = sequential[c][v];
         if (options.anchor_weight > 0 && anchor.visible[v]) {
-          const Eigen::Vector2d f = CheckedFlow(anchor_frames[c], current_images[c], anchor_flow,
-                                                region, anchor.pixels[v], options.patch_radius_px,
-                                                options.min_gradient, options.min_correlation);
-          const Eigen::Vector2d u_anchor = anchor.pixels[v] + f;
+          const Eigen::Vector2d u_anchor = anchor_pixel[v];
+          const Eigen::Vector2d f = u_anchor - anchor.pixels[v];
           if (f.allFinite() && (u_anchor - u).norm() <= options.anchor_agreement_px) {
             u = (1.0 - options.anchor_weight) * u + options.anchor_weight * u_anchor;
             ++anchored[c];

@@ -190,6 +190,12 @@ struct TrackingOptions {
   int patch_radius_px = 3;
   double min_gradient = 2.0;
   double min_correlation = 0.9;
+  // Where that patch has too little texture (smooth skin without make-up at the cameras'
+  // resolution), the vertex's flow comes from pyramidal Lucas-Kanade over a window of
+  // (2 large_patch_radius_px + 1)^2 pixels started where the dense flow points (the anchor
+  // flow's: started at the sequential observation), checked on that window with the gradient
+  // threshold scaled down by the windows' side ratio and the same correlation threshold. 0 = off.
+  int large_patch_radius_px = 12;
 
   // Anchor term (see the header comment): the weight of the anchor flow in the blend, in [0, 1]
   // (0 = sequential flow only: drift accumulates; 1 = anchor only), and the largest disagreement
