@@ -277,6 +277,36 @@ GreyFrame MakeGreyFrame(cv::Mat grey) {
   return frame;
 }
 
+// Sums over a patch of `from` and its match in `to`: the structure tensor of `from` (texture in
+// every direction) and the zero-mean normalised cross-correlation of the two.
+struct PatchSums {
+  double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0, gxx = 0, gxy = 0, gyy = 0;
+  int count = 0;
+
+  void Add(double a, double b, double ix, double iy) {
+    sa += a;
+    sb += b;
+    saa += a * a;
+    sbb += b * b;
+    sab += a * b;
+    gxx += ix * ix;
+    gxy += ix * iy;
+    gyy += iy * iy;
+    ++count;
+  }
+  // The smaller eigenvalue of the tensor, as a gradient RMS, reaches min_gradient, and the
+  // correlation min_correlation.
+  bool Passes(double min_gradient, double min_correlation) const {
+    const double xx = gxx / count, xy = gxy / count, yy = gyy / count;
+    const double weakest = 0.5 * (xx + yy) - std::sqrt(0.25 * (xx - yy) * (xx - yy) + xy * xy);
+    if (!(weakest >= min_gradient * min_gradient)) return false;
+    const double var_a = saa / count - (sa / count) * (sa / count);
+    const double var_b = sbb / count - (sb / count) * (sb / count);
+    const double cov = sab / count - (sa / count) * (sb / count);
+    return var_a > 0 && var_b > 0 && cov / std::sqrt(var_a * var_b) >= min_correlation;
+  }
+};
+
 // The flow at a vertex's pixel `u` of `from`, checked against the images: NaN unless the patch of
 // `from` around u has texture in every direction (the smaller eigenvalue of its structure tensor,
 // as a gradient RMS, >= min_gradient grey levels per pixel: in uniform regions and along streaks
@@ -289,8 +319,7 @@ Eigen::Vector2d CheckedFlow(const GreyFrame& from, const cv::Mat& to, const cv::
   const Eigen::Vector2d nan(kNaN, kNaN);
   const Eigen::Vector2d f = SampleFlow(flow, region, u);
   if (!f.allFinite() || radius <= 0) return f;
-  double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0, gxx = 0, gxy = 0, gyy = 0;
-  int count = 0;
+  PatchSums sums;
   for (int dy = -radius; dy <= radius; ++dy) {
     for (int dx = -radius; dx <= radius; ++dx) {
       const Eigen::Vector2d q = u + Eigen::Vector2d(dx, dy);
@@ -299,30 +328,10 @@ Eigen::Vector2d CheckedFlow(const GreyFrame& from, const cv::Mat& to, const cv::
       const double a = SampleGrey(from.grey, q.x(), q.y());
       const double b = SampleGrey(to, q.x() + g.x(), q.y() + g.y());
       if (!std::isfinite(a) || !std::isfinite(b)) return nan;
-      const double ix = SampleFloat(from.dx, q.x(), q.y());
-      const double iy = SampleFloat(from.dy, q.x(), q.y());
-      sa += a;
-      sb += b;
-      saa += a * a;
-      sbb += b * b;
-      sab += a * b;
-      gxx += ix * ix;
-      gxy += ix * iy;
-      gyy += iy * iy;
-      ++count;
+      sums.Add(a, b, SampleFloat(from.dx, q.x(), q.y()), SampleFloat(from.dy, q.x(), q.y()));
     }
   }
-  gxx /= count;
-  gxy /= count;
-  gyy /= count;
-  const double weakest =
-      0.5 * (gxx + gyy) - std::sqrt(0.25 * (gxx - gyy) * (gxx - gyy) + gxy * gxy);
-  if (!(weakest >= min_gradient * min_gradient)) return nan;
-  const double var_a = saa / count - (sa / count) * (sa / count);
-  const double var_b = sbb / count - (sb / count) * (sb / count);
-  const double cov = sab / count - (sa / count) * (sb / count);
-  if (!(var_a > 0 && var_b > 0) || cov / std::sqrt(var_a * var_b) < min_correlation) return nan;
-  return f;
+  return sums.Passes(min_gradient, min_correlation) ? f : nan;
 }
 
 // Whether the (2 radius + 1)^2 window of `from` around u, moved by the translation f, supports
@@ -332,36 +341,17 @@ Eigen::Vector2d CheckedFlow(const GreyFrame& from, const cv::Mat& to, const cv::
 bool WindowSupportsFlow(const GreyFrame& from, const cv::Mat& to, const Eigen::Vector2d& u,
                         const Eigen::Vector2d& f, int radius, double min_gradient,
                         double min_correlation) {
-  double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0, gxx = 0, gxy = 0, gyy = 0;
-  int count = 0;
+  PatchSums sums;
   for (int dy = -radius; dy <= radius; ++dy) {
     for (int dx = -radius; dx <= radius; ++dx) {
       const double x = u.x() + dx, y = u.y() + dy;
       const double a = SampleGrey(from.grey, x, y);
       const double b = SampleGrey(to, x + f.x(), y + f.y());
       if (!std::isfinite(a) || !std::isfinite(b)) return false;
-      const double ix = SampleFloat(from.dx, x, y), iy = SampleFloat(from.dy, x, y);
-      sa += a;
-      sb += b;
-      saa += a * a;
-      sbb += b * b;
-      sab += a * b;
-      gxx += ix * ix;
-      gxy += ix * iy;
-      gyy += iy * iy;
-      ++count;
+      sums.Add(a, b, SampleFloat(from.dx, x, y), SampleFloat(from.dy, x, y));
     }
   }
-  gxx /= count;
-  gxy /= count;
-  gyy /= count;
-  const double weakest =
-      0.5 * (gxx + gyy) - std::sqrt(0.25 * (gxx - gyy) * (gxx - gyy) + gxy * gxy);
-  if (!(weakest >= min_gradient * min_gradient)) return false;
-  const double var_a = saa / count - (sa / count) * (sa / count);
-  const double var_b = sbb / count - (sb / count) * (sb / count);
-  const double cov = sab / count - (sa / count) * (sb / count);
-  return var_a > 0 && var_b > 0 && cov / std::sqrt(var_a * var_b) >= min_correlation;
+  return sums.Passes(min_gradient, min_correlation);
 }
 
 // Flow vectors for the pixels `points` of `from` into `to` where the small patch of the dense

@@ -33,13 +33,6 @@ int Facecap(const std::string& args, std::string* out) {
   return code;
 }
 
-// The status word of a stage in the run's final table ("ran", "up to date", ...).
-std::string Status(const std::string& output, const std::string& stage) {
-  const std::regex re("\\n  " + stage + " +(ran|up to date|not applicable|not requested)");
-  std::smatch m;
-  return std::regex_search(output, m, re) ? m[1].str() : "?";
-}
-
 TEST(RunCommand, ChainResumeConfigAndReport) {
   testing::TempDir dir;
   const std::string s = dir.File("s");
@@ -63,9 +56,9 @@ TEST(RunCommand, ChainResumeConfigAndReport) {
     ASSERT_EQ(Facecap("run " + s, &out), 0) << out;
     for (const char* stage : {"capture", "reconstruct", "landmarks", "select", "animate",
                               "evaluate", "export", "report"}) {
-      EXPECT_EQ(Status(out, stage), "ran") << stage << "\n" << out;
+      EXPECT_EQ(testing::StageStatus(out, stage), "ran") << stage << "\n" << out;
     }
-    EXPECT_EQ(Status(out, "evaluate-animate"), "not applicable") << out;
+    EXPECT_EQ(testing::StageStatus(out, "evaluate-animate"), "not applicable") << out;
     for (const char* f :
          {"capture/rig.yaml", "capture/sync.json", "capture/.fingerprint",
           "reconstruct/sequence.pc2", "reconstruct/.fingerprint", "landmarks/landmarks.json",
@@ -95,7 +88,7 @@ TEST(RunCommand, ChainResumeConfigAndReport) {
     ASSERT_EQ(Facecap("run " + s, &out), 0) << out;
     for (const char* stage : {"capture", "reconstruct", "landmarks", "select", "animate",
                               "evaluate", "export", "report"}) {
-      EXPECT_EQ(Status(out, stage), "up to date") << stage << "\n" << out;
+      EXPECT_EQ(testing::StageStatus(out, stage), "up to date") << stage << "\n" << out;
     }
     EXPECT_NE(out.find("reconstruct: up to date, skipped"), std::string::npos) << out;
   }
@@ -107,12 +100,12 @@ TEST(RunCommand, ChainResumeConfigAndReport) {
     yaml.replace(at, 18, "    num_points: 70");
     std::ofstream(s + "/session.yaml") << yaml;
     ASSERT_EQ(Facecap("run " + s, &out), 0) << out;
-    EXPECT_EQ(Status(out, "reconstruct"), "up to date") << out;
-    EXPECT_EQ(Status(out, "landmarks"), "up to date") << out;
-    EXPECT_EQ(Status(out, "select"), "ran") << out;
-    EXPECT_EQ(Status(out, "animate"), "ran") << out;
-    EXPECT_EQ(Status(out, "export"), "ran") << out;
-    EXPECT_EQ(Status(out, "report"), "ran") << out;
+    EXPECT_EQ(testing::StageStatus(out, "reconstruct"), "up to date") << out;
+    EXPECT_EQ(testing::StageStatus(out, "landmarks"), "up to date") << out;
+    EXPECT_EQ(testing::StageStatus(out, "select"), "ran") << out;
+    EXPECT_EQ(testing::StageStatus(out, "animate"), "ran") << out;
+    EXPECT_EQ(testing::StageStatus(out, "export"), "ran") << out;
+    EXPECT_EQ(testing::StageStatus(out, "report"), "ran") << out;
     EXPECT_NE(out.find("select: running (options changed)"), std::string::npos) << out;
   }
   {
@@ -124,10 +117,10 @@ TEST(RunCommand, ChainResumeConfigAndReport) {
     yaml.replace(at, from.size(), "\n  regularization: 0.01 ");
     std::ofstream(s + "/session.yaml") << yaml;
     ASSERT_EQ(Facecap("run " + s, &out), 0) << out;
-    EXPECT_EQ(Status(out, "select"), "up to date") << out;
-    EXPECT_EQ(Status(out, "animate"), "ran") << out;
-    EXPECT_EQ(Status(out, "export"), "up to date") << out;  // it exports the tracked sequence
-    EXPECT_EQ(Status(out, "report"), "ran") << out;
+    EXPECT_EQ(testing::StageStatus(out, "select"), "up to date") << out;
+    EXPECT_EQ(testing::StageStatus(out, "animate"), "ran") << out;
+    EXPECT_EQ(testing::StageStatus(out, "export"), "up to date") << out;  // it exports the tracked sequence
+    EXPECT_EQ(testing::StageStatus(out, "report"), "ran") << out;
     EXPECT_NE(out.find("animate: running (options changed)"), std::string::npos) << out;
     EXPECT_NE(testing::ReadText(s + "/animate/animate.json").find("\"regularization\": 0.01"),
               std::string::npos);
@@ -140,15 +133,15 @@ TEST(RunCommand, ChainResumeConfigAndReport) {
     ASSERT_EQ(Facecap("run " + s, &out), 0) << out;
     EXPECT_NE(out.find("removed .landmarks.facecap-tmp-999999999"), std::string::npos) << out;
     EXPECT_FALSE(fs::exists(s + "/.landmarks.facecap-tmp-999999999"));
-    EXPECT_EQ(Status(out, "capture"), "up to date") << out;
-    EXPECT_EQ(Status(out, "reconstruct"), "up to date") << out;
-    EXPECT_EQ(Status(out, "landmarks"), "ran") << out;
+    EXPECT_EQ(testing::StageStatus(out, "capture"), "up to date") << out;
+    EXPECT_EQ(testing::StageStatus(out, "reconstruct"), "up to date") << out;
+    EXPECT_EQ(testing::StageStatus(out, "landmarks"), "ran") << out;
   }
   {
     SCOPED_TRACE("--only forces one stage");
     ASSERT_EQ(Facecap("run " + s + " --only report", &out), 0) << out;
-    EXPECT_EQ(Status(out, "report"), "ran") << out;
-    EXPECT_EQ(Status(out, "select"), "not requested") << out;
+    EXPECT_EQ(testing::StageStatus(out, "report"), "ran") << out;
+    EXPECT_EQ(testing::StageStatus(out, "select"), "not requested") << out;
   }
   {
     SCOPED_TRACE("facecap config --print-defaults");

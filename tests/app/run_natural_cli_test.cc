@@ -15,7 +15,6 @@
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
-#include <regex>
 
 #include "capture/synth_session.h"
 #include "tests/support/session_text.h"
@@ -26,12 +25,6 @@ namespace facecap {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string Status(const std::string& output, const std::string& stage) {
-  const std::regex re("\\n  " + stage + " +(ran|up to date|not applicable|not requested)");
-  std::smatch m;
-  return std::regex_search(output, m, re) ? m[1].str() : "?";
-}
 
 TEST(RunNaturalSkin, EveryStageRunsAndTheFilledSurfaceIsMarked) {
   testing::TempDir dir;
@@ -47,7 +40,7 @@ TEST(RunNaturalSkin, EveryStageRunsAndTheFilledSurfaceIsMarked) {
   ASSERT_EQ(testing::RunFacecap("run " + s, &out), 0) << out;
   for (const char* stage : {"capture", "reconstruct", "landmarks", "select", "retarget",
                             "animate", "evaluate", "export", "report"}) {
-    EXPECT_EQ(Status(out, stage), "ran") << stage << "\n" << out;
+    EXPECT_EQ(testing::StageStatus(out, stage), "ran") << stage << "\n" << out;
   }
 
   const nlohmann::json rec =

@@ -125,31 +125,40 @@ void PrintPair(const CameraRig& rig, const StereoPairReport& r) {
       1e3 * r.convert_seconds, 1e3 * r.total_seconds);
 }
 
+// The synthetic face (canonical face refined to ~50 k vertices) with the skin `skin`, rendered
+// by every camera of `rig` with sensor noise `noise_sigma` and exposures spread over
+// `exposure_stops`; the images and each camera's true depth.
+void RenderFace(const CameraRig& rig, const FaceTextureOptions& skin, double noise_sigma,
+                double exposure_stops, std::vector<Image>* images, std::vector<TrueDepth>* truth) {
+  const CanonicalFace face = LoadCanonicalFace();
+  const RefinedFace refined = RefineFace(face, 50000, 1);
+  const Texture texture(MakeFaceTexture(face, skin));
+  TexturedMesh mesh;
+  mesh.positions_mm = MeshPositions(refined.mesh);
+  mesh.triangles = MeshTriangles(refined.mesh);
+  mesh.uv = refined.uv;
+  mesh.normals = VertexNormals(mesh.triangles, mesh.positions_mm);
+  const RigRenderer renderer(rig);
+  const int cameras = static_cast<int>(rig.cameras.size());
+  const std::vector<double> gains = MakeExposureGains(cameras, exposure_stops, 1);
+  for (int c = 0; c < cameras; ++c) {
+    SensorOptions sensor;
+    sensor.exposure = gains[c];
+    sensor.noise_sigma = noise_sigma;
+    sensor.noise_seed = NoiseSeed(1, c, 0);
+    const RenderedFrame frame = renderer.Render(c, mesh, texture, sensor);
+    images->push_back(frame.image);
+    truth->push_back(ResampleTrueDepth(rig.cameras[c], frame));
+  }
+}
+
 class StereoFaceTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     try {
-      const CanonicalFace face = LoadCanonicalFace();
-      const RefinedFace refined = RefineFace(face, 50000, 1);
-      const Texture texture(MakeFaceTexture(face));
-      TexturedMesh mesh;
-      mesh.positions_mm = MeshPositions(refined.mesh);
-      mesh.triangles = MeshTriangles(refined.mesh);
-      mesh.uv = refined.uv;
-      mesh.normals = VertexNormals(mesh.triangles, mesh.positions_mm);
       rig_ = std::make_unique<CameraRig>(MakeArcRig());
-      const RigRenderer renderer(*rig_);
       // A realistic sensor: noise of 1 grey level, exposures differing by up to a quarter stop.
-      const std::vector<double> gains = MakeExposureGains(4, 0.25, 1);
-      for (int c = 0; c < 4; ++c) {
-        SensorOptions sensor;
-        sensor.exposure = gains[c];
-        sensor.noise_sigma = 1.0;
-        sensor.noise_seed = NoiseSeed(1, c, 0);
-        const RenderedFrame frame = renderer.Render(c, mesh, texture, sensor);
-        images_.push_back(frame.image);
-        truth_.push_back(ResampleTrueDepth(rig_->cameras[c], frame));
-      }
+      RenderFace(*rig_, FaceTextureOptions(), 1.0, 0.25, &images_, &truth_);
       // Wall time depends on what else the machine runs; process CPU time (all threads) less so.
       const std::clock_t cpu_start = std::clock();
       depth_ = std::make_unique<StereoDepth>(ComputeStereoDepth(*rig_, images_));
@@ -334,8 +343,6 @@ TEST_F(StereoFaceTest, RejectsInvalidInput) {
 // truth is backdrop 0.7-2.3 % (the silhouette, as on speckled skin). The speckled face's median
 // is 0.055 mm: smooth skin at this resolution is measured five times less precisely.
 TEST(StereoNaturalSkinTest, CoarseToFineCoversSmoothSkin) {
-  const CanonicalFace face = LoadCanonicalFace();
-  const RefinedFace refined = RefineFace(face, 50000, 1);
   FaceTextureOptions skin;
   skin.speckle_coverage = 0.0;
   skin.pore_diameter_mm = 0.12;
@@ -344,26 +351,10 @@ TEST(StereoNaturalSkinTest, CoarseToFineCoversSmoothSkin) {
   skin.mottle = 0.06;
   skin.subsurface_mm = 0.25;
   skin.subsurface_mix = 0.5;
-  const Texture texture(MakeFaceTexture(face, skin));
-  TexturedMesh mesh;
-  mesh.positions_mm = MeshPositions(refined.mesh);
-  mesh.triangles = MeshTriangles(refined.mesh);
-  mesh.uv = refined.uv;
-  mesh.normals = VertexNormals(mesh.triangles, mesh.positions_mm);
   const CameraRig rig = MakeArcRig();
-  const RigRenderer renderer(rig);
-  const std::vector<double> gains = MakeExposureGains(4, 0.35, 1);
   std::vector<Image> images;
   std::vector<TrueDepth> truth;
-  for (int c = 0; c < 4; ++c) {
-    SensorOptions sensor;
-    sensor.exposure = gains[c];
-    sensor.noise_sigma = 2.0;
-    sensor.noise_seed = NoiseSeed(1, c, 0);
-    const RenderedFrame frame = renderer.Render(c, mesh, texture, sensor);
-    images.push_back(frame.image);
-    truth.push_back(ResampleTrueDepth(rig.cameras[c], frame));
-  }
+  RenderFace(rig, skin, 2.0, 0.35, &images, &truth);
   StereoOptions single;
   single.pyramid_levels = 0;
   const StereoDepth fine = ComputeStereoDepth(rig, images, single);

@@ -1,6 +1,7 @@
 #include "tests/support/session_text.h"
 
 #include <fstream>
+#include <regex>
 #include <sstream>
 
 namespace facecap::testing {
@@ -27,6 +28,12 @@ void UseTrueRig(const std::string& session) {
   const std::string path = session + "/session.yaml";
   const std::string text = WithTrueRig(ReadText(path));
   std::ofstream(path) << text;
+}
+
+std::string StageStatus(const std::string& run_output, const std::string& stage) {
+  const std::regex re("\\n  " + stage + " +(ran|up to date|not applicable|not requested)");
+  std::smatch m;
+  return std::regex_search(run_output, m, re) ? m[1].str() : "?";
 }
 
 }  // namespace facecap::testing

@@ -15,4 +15,8 @@ std::string WithTrueRig(const std::string& session_yaml);
 // Rewrites SESSION/session.yaml as WithTrueRig does.
 void UseTrueRig(const std::string& session);
 
+// The status word of a stage in `facecap run`'s final table ("ran", "up to date", "not
+// applicable", "not requested"), "?" when the table has no such row.
+std::string StageStatus(const std::string& run_output, const std::string& stage);
+
 }  // namespace facecap::testing
