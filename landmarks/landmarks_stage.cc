@@ -243,12 +243,22 @@ LandmarksStageResult RunLandmarksStage(const std::string& session_dir,
     std::string list;
     for (size_t k = 0; k < missing.size() && k < 8; ++k) list += (k ? ", " : "") + missing[k];
     if (missing.size() > 8) list += ", ...";
+    if (!missing.empty()) {
+      throw InvalidInput("no inner eye corners: a face must be found in at least " +
+                         std::to_string(options.multiview.triangulation.min_views) +
+                         " cameras of a frame; no face found in " + list);
+    }
+    // Faces were found: say why the eye corners themselves failed (the other landmarks' reasons
+    // are in the log).
     std::string why;
-    for (const std::string& f : failures) why += (why.empty() ? "" : "; ") + f;
-    throw InvalidInput("no inner eye corners: a face must be found in at least " +
-                       std::to_string(options.multiview.triangulation.min_views) +
-                       " cameras of a frame" +
-                       (missing.empty() ? " (" + why + ")" : "; no face found in " + list));
+    for (const std::string& f : failures) {
+      if (f.rfind("endocanthion", 0) == 0) why += (why.empty() ? "" : "; ") + f;
+    }
+    if (why.empty()) {
+      for (const std::string& f : failures) why += (why.empty() ? "" : "; ") + f;
+    }
+    for (const std::string& f : failures) LogVerbose("landmarks: " + f);
+    throw InvalidInput("no inner eye corners: " + why);
   }
   r.intercanthal_mm = (left->surface_point - right->surface_point).norm();
   if (options.mesh_only_check) {

@@ -186,10 +186,18 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
   const SurfaceLocator locator0(triangles, frame0);
   const int cameras = static_cast<int>(rig.cameras.size());
 
+  // Why the frames of the last estimate_frames call failed, for the error message: too few
+  // views with a detection, no triangulation within the residual, a triangulation off the
+  // tracked mesh (the nearest and farthest such distance), no surface point fitting the views.
+  struct Failures {
+    int few_views = 0, no_triangulation = 0, off_mesh = 0, no_surface_fit = 0;
+    double off_min_mm = 0.0, off_max_mm = 0.0;
+  } failures_of_last;
   // Landmark l's estimate of every frame (carried to frame 0), from the views not excluded.
   auto estimate_frames = [&](size_t l, const std::vector<bool>& excluded, int* failed) {
     std::vector<FrameEstimate> estimates;
     *failed = 0;
+    failures_of_last = Failures();
     for (size_t i = 0; i < detections.size(); ++i) {
       const FrameDetections& f = detections[i];
       const SurfaceLocator& locator = *locators[i];
@@ -201,6 +209,7 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
       }
       if (static_cast<int>(observations.size()) < options.triangulation.min_views) {
         ++*failed;
+        ++failures_of_last.few_views;
         continue;
       }
       const std::string where =
@@ -218,12 +227,17 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
                    std::to_string(options.triangulation.min_views) + " of " +
                    std::to_string(observations.size()) + " views");
         ++*failed;
+        ++failures_of_last.no_triangulation;
         continue;
       }
       SurfaceLocator::Hit hit = locator.Closest(t.point_in_world);
       if (hit.distance > options.max_surface_distance_mm) {
         LogVerbose(where + ": triangulated " + FormatNumber(hit.distance) + " mm off the mesh");
         ++*failed;
+        Failures& w = failures_of_last;
+        w.off_min_mm = w.off_mesh == 0 ? hit.distance : std::min(w.off_min_mm, hit.distance);
+        w.off_max_mm = std::max(w.off_max_mm, hit.distance);
+        ++w.off_mesh;
         continue;
       }
       int views = t.views_used;
@@ -237,6 +251,7 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
                      FormatNumber(options.triangulation.max_residual_px) + " px in " +
                      std::to_string(options.triangulation.min_views) + " views");
           ++*failed;
+          ++failures_of_last.no_surface_fit;
           continue;
         }
         hit = fit.hit;
@@ -260,8 +275,36 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
     r->frames_failed = failed;
     if (e.empty()) {
       if (why) {
-        why->push_back(names[l] + ": no frame gave a triangulation (" + std::to_string(failed) +
-                       " frames with too few views or off the mesh)");
+        // Which stage left it off: the detections (too few views), the triangulation (the views
+        // disagree), or the reconstruction (the landmark lies where the tracked mesh does not
+        // reach: its stereo found no depth there).
+        const Failures& w = failures_of_last;
+        std::vector<std::string> parts;
+        if (w.off_mesh > 0) {
+          parts.push_back(std::to_string(w.off_mesh) + " triangulated " +
+                          FormatFixed(w.off_min_mm, 1) +
+                          (w.off_max_mm > w.off_min_mm + 0.05
+                               ? "-" + FormatFixed(w.off_max_mm, 1)
+                               : std::string()) +
+                          " mm off the tracked mesh, farther than max_surface_distance_mm " +
+                          FormatNumber(options.max_surface_distance_mm) +
+                          " (the reconstruction does not reach it: see reconstruct/overlay.png)");
+        }
+        if (w.few_views > 0) {
+          parts.push_back(std::to_string(w.few_views) + " with the face detected in fewer than " +
+                          std::to_string(options.triangulation.min_views) + " views");
+        }
+        if (w.no_triangulation > 0) {
+          parts.push_back(std::to_string(w.no_triangulation) +
+                          " whose views disagree beyond the residual limit");
+        }
+        if (w.no_surface_fit > 0) {
+          parts.push_back(std::to_string(w.no_surface_fit) + " with no surface point fitting the views");
+        }
+        std::string text;
+        for (size_t i = 0; i < parts.size(); ++i) text += (i ? "; " : "") + parts[i];
+        why->push_back(names[l] + ": no frame gave an estimate (of " + std::to_string(failed) +
+                       " frames: " + text + ")");
       }
       return false;
     }

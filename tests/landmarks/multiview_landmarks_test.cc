@@ -175,6 +175,38 @@ TEST(MultiViewLandmarksTest, TooFewViewsGiveNoLandmarkAndSayWhy) {
   EXPECT_TRUE(found.empty());
   ASSERT_EQ(failures.size(), 1u);
   EXPECT_NE(failures[0].find("endocanthion_left"), std::string::npos);
+  EXPECT_NE(failures[0].find("1 with the face detected in fewer than 2 views"), std::string::npos)
+      << failures[0];
+}
+
+// A landmark the views agree on but the tracked mesh does not reach (the reconstruction left
+// that part of the face out): the reason names the reconstruction and the distance.
+TEST(MultiViewLandmarksTest, ALandmarkOffTheMeshSaysTheReconstructionDoesNotReachIt) {
+  const Scene scene = MakeScene(2);
+  const int left = kCanonicalEndocanthionLeft;
+  std::vector<FrameDetections> detections;
+  for (int f = 0; f < 2; ++f) {
+    FrameDetections frame;
+    frame.sequence_frame = f;
+    // The eye corner seen 12 mm in front of the skin, exactly in every view.
+    const Eigen::Vector3d off = VertexAt(scene.sequence, f, left) + Eigen::Vector3d(0, 0, 12.0);
+    for (size_t c = 0; c < scene.rig.cameras.size(); ++c) {
+      FaceDetection2d d;
+      for (auto& p : d.points) p.setZero();
+      d.points[42] = scene.rig.cameras[c].Project(off);
+      frame.views.push_back(d);
+    }
+    detections.push_back(frame);
+  }
+  std::vector<std::string> failures;
+  const auto found = TriangulateLandmarks(scene.rig, scene.sequence, detections,
+                                          {"endocanthion_left"}, {}, &failures);
+  EXPECT_TRUE(found.empty());
+  ASSERT_EQ(failures.size(), 1u);
+  EXPECT_NE(failures[0].find("2 triangulated"), std::string::npos) << failures[0];
+  EXPECT_NE(failures[0].find("mm off the tracked mesh"), std::string::npos) << failures[0];
+  EXPECT_NE(failures[0].find("the reconstruction does not reach it"), std::string::npos)
+      << failures[0];
 }
 
 TEST(MultiViewLandmarksTest, InvalidInputs) {
