@@ -359,7 +359,8 @@ bool WindowSupportsFlow(const GreyFrame& from, const cv::Mat& to, const Eigen::V
 // Lucas-Kanade (cv::calcOpticalFlowPyrLK) over (2 R + 1)^2 windows started at `starts`, each
 // result checked by WindowSupportsFlow on that window with the gradient threshold lowered as the
 // window grows (a translation's standard error falls with the square root of the pixel count:
-// min_gradient (2 r + 1) / (2 R + 1)). NaN where it fails.
+// min_gradient (2 r + 1) / (2 R + 1)), and dropped when it ends farther than R from its start.
+// NaN where it fails.
 std::vector<Eigen::Vector2d> LargeWindowFlow(const GreyFrame& from, const cv::Mat& to,
                                              const std::vector<Eigen::Vector2d>& points,
                                              const std::vector<Eigen::Vector2d>& starts,
@@ -385,6 +386,9 @@ std::vector<Eigen::Vector2d> LargeWindowFlow(const GreyFrame& from, const cv::Ma
     if (!status[i]) continue;
     const Eigen::Vector2d f(to_points[i].x - points[i].x(), to_points[i].y - points[i].y());
     if (!f.allFinite()) continue;
+    // Lucas-Kanade refines a start; a result farther from it than the window's half side went
+    // down another slope of smooth shading, not after the skin.
+    if ((points[i] + f - starts[i]).norm() > radius) continue;
     if (WindowSupportsFlow(from, to, points[i], f, radius, min_gradient,
                            options.min_correlation)) {
       result[i] = points[i] + f;
@@ -426,6 +430,7 @@ cv::Mat PredictedFlow(const Raster& raster, const Triangles& triangles,
                       const std::vector<Eigen::Vector2d>& from_pixels,
                       const std::vector<Eigen::Vector2d>& to_pixels, const cv::Rect& region) {
   cv::Mat flow(region.height, region.width, CV_32FC2, cv::Scalar(0, 0));
+  const double max_step = 0.5 * std::min(region.width, region.height);
   for (int y = 0; y < region.height; ++y) {
     for (int x = 0; x < region.width; ++x) {
       const size_t k = static_cast<size_t>(y + region.y) * raster.width + (x + region.x);
@@ -441,7 +446,11 @@ cv::Mat PredictedFlow(const Raster& raster, const Triangles& triangles,
         if (!step.allFinite()) finite = false;
         d += w[c] * step;
       }
-      if (finite) flow.at<cv::Vec2f>(y, x) = cv::Vec2f(float(d.x()), float(d.y()));
+      // A displacement beyond the region's size is a vertex gone astray (or behind a camera),
+      // not motion: no candidate there (DIS reads out of bounds on such initial flow).
+      if (finite && d.norm() <= max_step) {
+        flow.at<cv::Vec2f>(y, x) = cv::Vec2f(float(d.x()), float(d.y()));
+      }
     }
   }
   return flow;

@@ -195,7 +195,11 @@ struct TrackingOptions {
   // (2 large_patch_radius_px + 1)^2 pixels started where the dense flow points (the anchor
   // flow's: started at the sequential observation), checked on that window with the gradient
   // threshold scaled down by the windows' side ratio and the same correlation threshold. 0 = off.
-  int large_patch_radius_px = 12;
+  // Opt-in, experimental: on a natural-skin take at 640x480 (30 frames) it gave data for 95 % of
+  // the vertices instead of 15 % (tracked RMS 0.96 -> 0.70 mm), but with it a natural-skin take
+  // at 1280x1024 crashed inside OpenCV's DIS flow at its last frame (deterministically; without
+  // it the take tracks), which is not understood yet. 12 is the radius measured.
+  int large_patch_radius_px = 0;
 
   // Anchor term (see the header comment): the weight of the anchor flow in the blend, in [0, 1]
   // (0 = sequential flow only: drift accumulates; 1 = anchor only), and the largest disagreement
