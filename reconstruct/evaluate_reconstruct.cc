@@ -300,10 +300,10 @@ struct TrackedSequence {
   }
 };
 
-Mesh ReadUncheckedMesh(const std::string& path) {
+Mesh ReadUncheckedMesh(const std::string& path, VertexProperties* properties = nullptr) {
   MeshReadOptions options;
   options.check = false;  // a reconstruction with a sliver triangle is still measurable
-  return ReadMesh(path, options);
+  return ReadMesh(path, options, nullptr, properties);
 }
 
 void CheckFinite(const PositionsD& p, const std::string& what) {
@@ -465,9 +465,7 @@ ReconstructEvaluation EvaluateReconstruct(const std::string& session_folder,
   const PositionsD true_reference = ToDouble(truth_sequence.Frame(reference_truth));
   {
     VertexProperties reference_properties;
-    MeshReadOptions read;
-    read.check = false;
-    const Mesh reference = ReadMesh(reference_path, read, nullptr, &reference_properties);
+    const Mesh reference = ReadUncheckedMesh(reference_path, &reference_properties);
     const Triangles reference_triangles = MeshTriangles(reference);
     if (reference_triangles.rows() == 0) throw InvalidInput(reference_path + " has no triangles");
     const PositionsD reference_positions =

@@ -92,12 +92,12 @@ struct MeshCleanupReport {
   int reader_nonmanifold_faces = 0;
   int degenerate_faces = 0;
   int far_faces = 0;
-  // Enclosed gaps of far faces that stayed (step 2), their faces (not counted in far_faces) and
-  // area (mm^2, before decimation).
   // Faces kept by the filling (step 2a) with a vertex beyond max_distance_mm, and their area
   // (mm^2, before decimation).
   int filled_faces = 0;
   double filled_area_mm2 = 0.0;
+  // Enclosed gaps of far faces that stayed (step 2), their faces (not counted in far_faces) and
+  // area (mm^2, before decimation).
   int bridged_gaps = 0;
   int bridged_faces = 0;
   double bridged_area_mm2 = 0.0;

@@ -210,6 +210,28 @@ struct RectifiedView {
   cv::Mat seen;
 };
 
+// 255 where a (window x window) block around the pixel lies inside what the camera saw (`seen`,
+// 255 where the pixel was) and its grey levels have a standard deviation of at least min_grey.
+cv::Mat UsableBlocks(const cv::Mat& grey, const cv::Mat& seen, int window, double min_grey) {
+  cv::Mat f, mean, mean_sq;
+  grey.convertTo(f, CV_32F);
+  cv::boxFilter(f, mean, CV_32F, cv::Size(window, window));
+  cv::boxFilter(f.mul(f), mean_sq, CV_32F, cv::Size(window, window));
+  const double min_variance = min_grey * min_grey;
+  cv::Mat textured(grey.size(), CV_8U);
+  for (int y = 0; y < grey.rows; ++y) {
+    const float* m = mean.ptr<float>(y);
+    const float* m2 = mean_sq.ptr<float>(y);
+    uint8_t* t = textured.ptr<uint8_t>(y);
+    for (int x = 0; x < grey.cols; ++x) t[x] = m2[x] - m[x] * m[x] >= min_variance ? 255 : 0;
+  }
+  // Every pixel of the window was seen (the erosion of `seen`), and the window has contrast.
+  cv::Mat eroded;
+  cv::erode(seen, eroded, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(window, window)),
+            cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  return eroded & textured;
+}
+
 RectifiedView RectifyImage(const Camera& camera, const cv::Mat& grey, const Rectification& rect,
                            int view, const StereoOptions& options) {
   cv::Mat map_x, map_y;
@@ -218,33 +240,20 @@ RectifiedView RectifyImage(const Camera& camera, const cv::Mat& grey, const Rect
                               cv::Size(rect.width, rect.height), CV_32FC1, map_x, map_y);
   RectifiedView out;
   cv::remap(grey, out.grey, map_x, map_y, cv::INTER_CUBIC, cv::BORDER_CONSTANT, cv::Scalar(0));
-  const int window = std::max(3, options.block_size);
-  cv::Mat f, mean, mean_sq;
-  out.grey.convertTo(f, CV_32F);
-  cv::boxFilter(f, mean, CV_32F, cv::Size(window, window));
-  cv::boxFilter(f.mul(f), mean_sq, CV_32F, cv::Size(window, window));
-  const double min_variance = options.min_texture_grey * options.min_texture_grey;
-  cv::Mat seen(out.grey.size(), CV_8U), textured(out.grey.size(), CV_8U);
+  cv::Mat seen(out.grey.size(), CV_8U);
   for (int y = 0; y < out.grey.rows; ++y) {
     const float* mx = map_x.ptr<float>(y);
     const float* my = map_y.ptr<float>(y);
-    const float* m = mean.ptr<float>(y);
-    const float* m2 = mean_sq.ptr<float>(y);
     uint8_t* s = seen.ptr<uint8_t>(y);
-    uint8_t* t = textured.ptr<uint8_t>(y);
     for (int x = 0; x < out.grey.cols; ++x) {
       s[x] = mx[x] >= 0.0f && my[x] >= 0.0f && mx[x] <= camera.width - 1.0f &&
                      my[x] <= camera.height - 1.0f
                  ? 255
                  : 0;
-      t[x] = m2[x] - m[x] * m[x] >= min_variance ? 255 : 0;
     }
   }
-  // Every pixel of the window was seen (the erosion of `seen`), and the window has contrast.
-  cv::Mat eroded;
-  cv::erode(seen, eroded, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(window, window)),
-            cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
-  out.usable = eroded & textured;
+  out.usable =
+      UsableBlocks(out.grey, seen, std::max(3, options.block_size), options.min_texture_grey);
   out.seen = seen;
   return out;
 }
@@ -430,6 +439,30 @@ cv::Mat LeftRightCheck(const cv::Mat& self, const cv::Mat& other, int sign, doub
   return out;
 }
 
+// Semi-global matching of a rectified pair in both directions: the left view's disparities,
+// and the right view's from matching the mirrored right view against the mirrored left view with
+// the same search (at mirrored right pixel x' it gives the disparity x_left - x_right).
+// StereoSGBM's fixed-point output.
+void MatchBothWays(cv::StereoSGBM& sgbm, const cv::Mat& left, const cv::Mat& right,
+                   cv::Mat* fixed_left, cv::Mat* fixed_right) {
+  cv::Mat flipped_left, flipped_right, fixed_right_flipped;
+  sgbm.compute(left, right, *fixed_left);
+  cv::flip(left, flipped_left, 1);
+  cv::flip(right, flipped_right, 1);
+  sgbm.compute(flipped_right, flipped_left, fixed_right_flipped);
+  cv::flip(fixed_right_flipped, *fixed_right, 1);
+}
+
+// The left-right check of both views' disparities against each other (LeftRightCheck); `kept`
+// (optional) gets each view's count.
+std::array<cv::Mat, 2> CheckBothViews(const std::array<cv::Mat, 2>& disparity, double tolerance,
+                                      int* kept_left = nullptr, int* kept_right = nullptr) {
+  int ignored = 0;
+  return {LeftRightCheck(disparity[0], disparity[1], -1, tolerance, kept_left ? kept_left : &ignored),
+          LeftRightCheck(disparity[1], disparity[0], +1, tolerance,
+                         kept_right ? kept_right : &ignored)};
+}
+
 // Removes the disparities within `radius` pixels of a pixel without one: at the silhouette,
 // semi-global matching spreads the face's disparity a little onto the backdrop.
 void ErodeDisparity(cv::Mat& disparity, int radius, int* kept) {
@@ -483,21 +516,6 @@ cv::Mat UpsampleDisparity(const cv::Mat& coarse, cv::Size size) {
   return out;
 }
 
-// 255 where a (window x window) block around the pixel lies inside what the camera saw and its
-// grey levels have a standard deviation of at least min_grey.
-cv::Mat UsableBlocks(const cv::Mat& grey, const cv::Mat& seen, int window, double min_grey) {
-  cv::Mat f, mean, mean_sq;
-  grey.convertTo(f, CV_32F);
-  cv::boxFilter(f, mean, CV_32F, cv::Size(window, window));
-  cv::boxFilter(f.mul(f), mean_sq, CV_32F, cv::Size(window, window));
-  cv::Mat variance = mean_sq - mean.mul(mean);
-  cv::Mat textured = variance >= min_grey * min_grey;
-  cv::Mat eroded;
-  cv::erode(seen, eroded, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(window, window)),
-            cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
-  return eroded & textured;
-}
-
 // The coarse-to-fine disparities of a rectified pair (StereoOptions::pyramid_levels): semi-global
 // matching at the coarsest level of both views' image pyramids, where the low-frequency
 // variation of smooth skin (pigment, shading) spans a matching block, checked left against right;
@@ -541,12 +559,8 @@ std::array<cv::Mat, 2> CoarseToFineDisparities(const cv::Mat& left, const cv::Ma
       options.speckle_range_px, SgbmModeToCv(options.mode));
   const cv::Mat& coarse_left = pyramid[0].back();
   const cv::Mat& coarse_right = pyramid[1].back();
-  cv::Mat fixed_left, fixed_right, fixed_right_flipped, flipped_left, flipped_right;
-  sgbm->compute(coarse_left, coarse_right, fixed_left);
-  cv::flip(coarse_left, flipped_left, 1);
-  cv::flip(coarse_right, flipped_right, 1);
-  sgbm->compute(flipped_right, flipped_left, fixed_right_flipped);
-  cv::flip(fixed_right_flipped, fixed_right, 1);
+  cv::Mat fixed_left, fixed_right;
+  MatchBothWays(*sgbm, coarse_left, coarse_right, &fixed_left, &fixed_right);
   int count = 0;
   std::array<cv::Mat, 2> disparity;
   disparity[0] = DisparityToFloat(
@@ -555,11 +569,7 @@ std::array<cv::Mat, 2> CoarseToFineDisparities(const cv::Mat& left, const cv::Ma
   disparity[1] = DisparityToFloat(
       fixed_right, min_disparity,
       UsableBlocks(coarse_right, seen[1].back(), block, options.coarse_min_texture_grey), &count);
-  {
-    const cv::Mat l = LeftRightCheck(disparity[0], disparity[1], -1, 1.0, &count);
-    const cv::Mat r = LeftRightCheck(disparity[1], disparity[0], +1, 1.0, &count);
-    disparity = {l, r};
-  }
+  disparity = CheckBothViews(disparity, 1.0);
   for (int level = levels - 1; level >= 0; --level) {
     cv::Mat grey[2];
     for (int view = 0; view < 2; ++view) {
@@ -572,9 +582,7 @@ std::array<cv::Mat, 2> CoarseToFineDisparities(const cv::Mat& left, const cv::Ma
                    options.coarse_max_sigma_px);
     RefineSubpixel(grey[1], grey[0], +1, options.coarse_refine_radius_px, disparity[1], 2.0,
                    options.coarse_max_sigma_px);
-    const cv::Mat l = LeftRightCheck(disparity[0], disparity[1], -1, 1.0, &count);
-    const cv::Mat r = LeftRightCheck(disparity[1], disparity[0], +1, 1.0, &count);
-    disparity = {l, r};
+    disparity = CheckBothViews(disparity, 1.0);
   }
   return disparity;
 }
@@ -683,14 +691,8 @@ PairMaps MatchPairDepth(const Camera& first, const Camera& second, const Image& 
       static_cast<int>(std::lround(options.penalty_large * area)), -1, options.prefilter_cap,
       options.uniqueness_ratio, options.speckle_window_px, options.speckle_range_px,
       SgbmModeToCv(options.mode));
-  cv::Mat fixed_left, fixed_right_flipped, fixed_right, flipped_left, flipped_right;
-  sgbm->compute(rect_left, rect_right, fixed_left);
-  // The right view's disparities: matching the mirrored right view against the mirrored left
-  // view with the same search gives, at mirrored right pixel x', the disparity x_left - x_right.
-  cv::flip(rect_left, flipped_left, 1);
-  cv::flip(rect_right, flipped_right, 1);
-  sgbm->compute(flipped_right, flipped_left, fixed_right_flipped);
-  cv::flip(fixed_right_flipped, fixed_right, 1);
+  cv::Mat fixed_left, fixed_right;
+  MatchBothWays(*sgbm, rect_left, rect_right, &fixed_left, &fixed_right);
   report.match_seconds = watch.Seconds();
 
   watch = Stopwatch();

@@ -1107,6 +1107,9 @@ TrackingResult TrackMesh(const CameraRig& rig, TrackingFrameSource& frames,
       }
       observed[c].assign(n, missing);
       seen[c].assign(n, 0);
+      for (int v = 0; v < n; ++v) {
+        seen[c][v] = previous_views[c].visible[v] && predicted_view.visible[v];
+      }
       // The anchor observations: the dense flow's where its patch test passes, else (with
       // large_patch_radius_px) the large window's, started at the sequential observation.
       std::vector<Eigen::Vector2d> anchor_pixel(n, missing);
@@ -1114,7 +1117,6 @@ TrackingResult TrackMesh(const CameraRig& rig, TrackingFrameSource& frames,
         std::vector<int> retry;
         std::vector<Eigen::Vector2d> retry_points, retry_starts;
         for (int v = 0; v < n; ++v) {
-          seen[c][v] = previous_views[c].visible[v] && predicted_view.visible[v];
           if (!seen[c][v] || !sequential[c][v].allFinite() || !anchor.visible[v]) continue;
           const Eigen::Vector2d f = CheckedFlow(anchor_frames[c], current_images[c], anchor_flow,
                                                 region, anchor.pixels[v], options.patch_radius_px,
@@ -1132,7 +1134,6 @@ TrackingResult TrackMesh(const CameraRig& rig, TrackingFrameSource& frames,
         for (size_t i = 0; i < retry.size(); ++i) anchor_pixel[retry[i]] = found[i];
       }
       for (int v = 0; v < n; ++v) {
-        seen[c][v] = previous_views[c].visible[v] && predicted_view.visible[v];
         if (!seen[c][v] || !sequential[c][v].allFinite()) continue;
         Eigen::Vector2d u = sequential[c][v];
         if (options.anchor_weight > 0 && anchor.visible[v]) {

@@ -585,8 +585,12 @@ TEST(MeshCleanupGapsTest, SmallEnclosedGapsStayTheMouthAndTheOutlineStayOpen) {
         deep_in_gap |= r < 0.5;
         outside_gaps &= r > 1.0;
       }
-      if (deep_in_gap) EXPECT_EQ(measured[vh.idx()], 0) << p.transpose();
-      if (outside_gaps) EXPECT_EQ(measured[vh.idx()], 1) << p.transpose();
+      if (deep_in_gap) {
+        EXPECT_EQ(measured[vh.idx()], 0) << p.transpose();
+      }
+      if (outside_gaps) {
+        EXPECT_EQ(measured[vh.idx()], 1) << p.transpose();
+      }
       filled += !measured[vh.idx()];
     }
     for (const Gap& g : gaps) filled_area += M_PI * (g.rx - shrink) * (g.ry - shrink);
