@@ -190,12 +190,15 @@ std::unique_ptr<StereoDepth> StereoFaceTest::depth_;
 double StereoFaceTest::cpu_seconds_ = 0.0;
 std::string StereoFaceTest::error_;
 
-// The key accuracy test. Measured with the default options: median |error| 0.054-0.056 mm
-// (0.13-0.15 mm with SGBM's own sub-pixel estimate, subpixel_radius_px = 0), 90th percentile
-// 0.16-0.19 mm, coverage of the face 0.77-0.78 for the end cameras (one neighbour each) and
-// 0.85 for the middle ones, errors above 2 mm 0.2-0.5 % of the pixels (grazing views at the sides
-// of the face and of the nose), depth where the truth is backdrop 0.2-1.1 % (the silhouette).
-// The tolerances leave about 2x room.
+// The key accuracy test. Measured with the single-scale matching (pyramid_levels 0, before
+// issue 17): median |error| 0.054-0.056 mm (0.13-0.15 mm with SGBM's own sub-pixel estimate,
+// subpixel_radius_px = 0), 90th percentile 0.16-0.19 mm, coverage of the face 0.77-0.78 for the
+// end cameras (one neighbour each) and 0.85 for the middle ones, errors above 2 mm 0.2-0.5 % of
+// the pixels (grazing views at the sides of the face and of the nose), depth where the truth is
+// backdrop 0.2-1.1 % (the silhouette); the tolerances left about 2x room. With the default
+// coarse-to-fine fill (it adds depth where a block is untextured: the mouth, the outline):
+// median 0.056-0.059 mm, p90 0.18-0.21 mm, coverage 0.83-0.89, above 2 mm 0.7-1.2 %, off the
+// face 0.4-1.6 %; the gross-error bound (1.2 %) now has almost no room left.
 TEST_F(StereoFaceTest, DepthMatchesTheRenderedTruth) {
   ASSERT_EQ(depth_->cameras.size(), 4u);
   ASSERT_EQ(depth_->pairs.size(), 3u);
