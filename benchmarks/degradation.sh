@@ -36,7 +36,15 @@ while [ $# -gt 0 ]; do
   esac
 done
 [ -x "$facecap" ] || { echo "degradation.sh: no $facecap: build first (scripts/setup.sh)" >&2; exit 1; }
+# The output folder is this script's: new, empty, or holding its marker (it replaces its own
+# sessions there, nothing else).
+marker="$out/.facecap-degradation"
+if [ -e "$out" ] && [ ! -f "$marker" ] && [ -n "$(ls -A "$out" 2>/dev/null)" ]; then
+  echo "degradation.sh: $out exists and is not this benchmark's output: give a new or empty --out" >&2
+  exit 1
+fi
 mkdir -p "$out"
+touch "$marker"
 
 # config NAME KEY=VALUE...: writes OUT/NAME.yaml, the synth config of one condition. Keys:
 # skin (speckle|natural), size (WxH), noise, codec, shutter, exposure, wb, light (studio|key),
@@ -125,7 +133,11 @@ for entry in "${conditions[@]}"; do
   config "$name" ${entry#*|}
   session=$out/$name
   log=$out/$name.log
-  rm -rf "$session"
+  # Only a session this script made (synth refuses an existing folder).
+  if [ -e "$session" ]; then
+    [ -f "$session/synth.json" ] || { echo "degradation.sh: $session is not a synth session" >&2; exit 1; }
+    rm -rf "$session"
+  fi
   echo "== $name" >&2
   start=$(date +%s)
   status=ok
