@@ -216,11 +216,24 @@ cv::Rect FlowRegion(const std::vector<const std::vector<Eigen::Vector2d>*>& pixe
 
 // Dense flow from `from` to `to` over `region`; `initial` (region-sized CV_32FC2, or empty) is
 // DIS's initial candidate.
+//
+// One DIS object must be called either always with an initial flow or never: OpenCV 4.6's
+// DISOpticalFlowImpl keeps the pyramid of the last initial flow it was given (initial_Ux/Uy,
+// cleared only by collectGarbage) and, when a later call has none, still tries it as a
+// temporal candidate, indexed with the new region's width. So a call without an initial flow
+// after one with a smaller region reads past that pyramid: stale candidates at wrong pixels,
+// or a segfault (seen on a 1280x1024 session with the large-window tracking). The tracker
+// therefore keeps one DIS object per camera for each pass.
 cv::Mat ComputeFlow(cv::DISOpticalFlow& dis, const cv::Mat& from, const cv::Mat& to,
                     const cv::Rect& region, const cv::Mat& initial) {
   const cv::Mat a = from(region).clone(), b = to(region).clone();
   cv::Mat flow;
-  if (!initial.empty()) flow = initial.clone();
+  if (!initial.empty()) {
+    if (initial.size() != a.size() || initial.type() != CV_32FC2) {
+      throw Error("internal: the tracker's initial flow is not region-sized CV_32FC2");
+    }
+    flow = initial.clone();
+  }
   dis.calc(a, b, flow);
   return flow;
 }
@@ -996,8 +1009,13 @@ TrackingResult TrackMesh(const CameraRig& rig, TrackingFrameSource& frames,
       ComputeView(rig.cameras[c], reference, normals, triangles, options, &anchor_views[c]);
     });
   }
-  std::vector<cv::Ptr<cv::DISOpticalFlow>> dis(cameras);
-  for (int c = 0; c < cameras; ++c) dis[c] = MakeFlow(options.flow_preset);
+  // One DIS object per camera and pass (see ComputeFlow): the sequential pass never gives an
+  // initial flow, the anchor pass always does.
+  std::vector<cv::Ptr<cv::DISOpticalFlow>> sequential_dis(cameras), anchor_dis(cameras);
+  for (int c = 0; c < cameras; ++c) {
+    sequential_dis[c] = MakeFlow(options.flow_preset);
+    anchor_dis[c] = MakeFlow(options.flow_preset);
+  }
 
   PositionsD previous = reference;
   std::vector<View> previous_views = anchor_views;
@@ -1026,7 +1044,7 @@ TrackingResult TrackMesh(const CameraRig& rig, TrackingFrameSource& frames,
       const View& view = previous_views[c];
       sequential_region[c] =
           FlowRegion({&view.pixels}, camera.width, camera.height, options.flow_margin_px);
-      sequential_flow[c] = ComputeFlow(*dis[c], previous_frames[c].grey, current_images[c],
+      sequential_flow[c] = ComputeFlow(*sequential_dis[c], previous_frames[c].grey, current_images[c],
                                        sequential_region[c], cv::Mat());
       sequential[c].assign(n, missing);
       std::vector<int> retry;
@@ -1103,7 +1121,7 @@ TrackingResult TrackMesh(const CameraRig& rig, TrackingFrameSource& frames,
         const cv::Mat initial =
             PredictedFlow(anchor.raster, triangles, anchor.pixels, predicted_view.pixels, region);
         anchor_flow =
-            ComputeFlow(*dis[c], anchor_frames[c].grey, current_images[c], region, initial);
+            ComputeFlow(*anchor_dis[c], anchor_frames[c].grey, current_images[c], region, initial);
       }
       observed[c].assign(n, missing);
       seen[c].assign(n, 0);
