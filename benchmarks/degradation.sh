@@ -112,6 +112,7 @@ conditions=(
   "natural|$natural"
   "natural+noise4|$natural noise=4"
   "natural+mjpg|$natural codec=mjpg"
+  "natural+h264|$natural codec=h264"
   "natural+blur|$natural shutter=0.5"
   "natural+exposure|$natural exposure=0.5 wb=0.25"
   "natural+keylight|$natural light=key"

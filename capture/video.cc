@@ -13,7 +13,14 @@
 
 namespace facecap {
 
-std::string ToString(VideoCodec codec) { return codec == VideoCodec::kFfv1 ? "ffv1" : "mjpg"; }
+std::string ToString(VideoCodec codec) {
+  switch (codec) {
+    case VideoCodec::kFfv1: return "ffv1";
+    case VideoCodec::kMjpg: return "mjpg";
+    case VideoCodec::kH264: return "h264";
+  }
+  return "?";
+}
 
 VideoCodec ParseVideoCodec(const std::string& name) {
   std::string lower = name;
@@ -21,7 +28,8 @@ VideoCodec ParseVideoCodec(const std::string& name) {
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   if (lower == "ffv1") return VideoCodec::kFfv1;
   if (lower == "mjpg" || lower == "mjpeg") return VideoCodec::kMjpg;
-  throw InvalidInput("unknown video codec '" + name + "' (accepted: ffv1, mjpg)");
+  if (lower == "h264" || lower == "avc") return VideoCodec::kH264;
+  throw InvalidInput("unknown video codec '" + name + "' (accepted: ffv1, mjpg, h264)");
 }
 
 namespace {
@@ -95,8 +103,9 @@ VideoWriter::VideoWriter(const std::string& path, int width, int height, double 
   impl_->tmp_path = TemporaryPathFor(path);
   impl_->width = width;
   impl_->height = height;
-  const int fourcc = codec == VideoCodec::kFfv1 ? cv::VideoWriter::fourcc('F', 'F', 'V', '1')
-                                                : cv::VideoWriter::fourcc('M', 'J', 'P', 'G');
+  const int fourcc = codec == VideoCodec::kFfv1   ? cv::VideoWriter::fourcc('F', 'F', 'V', '1')
+                     : codec == VideoCodec::kMjpg ? cv::VideoWriter::fourcc('M', 'J', 'P', 'G')
+                                                  : cv::VideoWriter::fourcc('H', '2', '6', '4');
   if (!impl_->writer.open(impl_->tmp_path, cv::CAP_FFMPEG, fourcc, frames_per_second,
                           cv::Size(width, height)) ||
       !impl_->writer.isOpened()) {

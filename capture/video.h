@@ -2,8 +2,10 @@
 // footage frame by frame, through OpenCV's videoio (FFmpeg backend). Frames are core Images
 // (8-bit sRGB, R G B), whatever order the codec stores.
 //
-// Codecs written: FFV1 (lossless, the default: what a stereo pipeline should see) and MJPG
-// (lossy, small, what many machine-vision cameras deliver), in an AVI container. Any codec the
+// Codecs written: FFV1 (lossless, the default: what a stereo pipeline should see), MJPG
+// (lossy, small, what many machine-vision cameras deliver) and H.264 (FFmpeg's libx264 at its
+// default rate factor 23, inter-frame coded: what consumer and broadcast cameras deliver), in
+// an AVI container. Any codec the
 // installed FFmpeg decodes can be read. MJPG is written at FFmpeg's default quantiser: OpenCV
 // 4.6's FFmpeg backend ignores VIDEOWRITER_PROP_QUALITY (refused as an open parameter, without
 // effect when set afterwards: measured, the file size does not change), so there is no quality
@@ -17,10 +19,10 @@
 
 namespace facecap {
 
-enum class VideoCodec { kFfv1, kMjpg };
-// "ffv1" / "mjpg".
+enum class VideoCodec { kFfv1, kMjpg, kH264 };
+// "ffv1" / "mjpg" / "h264".
 std::string ToString(VideoCodec codec);
-// Parses "ffv1" or "mjpg" (case-insensitive); throws InvalidInput naming the accepted values.
+// Parses "ffv1", "mjpg" or "h264" (case-insensitive); throws InvalidInput naming the accepted values.
 VideoCodec ParseVideoCodec(const std::string& name);
 
 struct VideoInfo {

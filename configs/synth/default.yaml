@@ -74,5 +74,5 @@ sync:
   flash_gain: 3.0             # exposure multiplier of the flash frame
 
 video:
-  codec: ffv1                 # ffv1 (lossless) | mjpg (lossy, FFmpeg's default quality)
+  codec: ffv1                 # ffv1 (lossless) | mjpg (lossy, FFmpeg's default quality) | h264 (libx264, rate factor 23)
   fps: 30

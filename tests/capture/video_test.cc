@@ -86,6 +86,29 @@ TEST(VideoTest, MjpgRoundTripsFramesClosely) {
   }
 }
 
+TEST(VideoTest, H264RoundTripsFramesCloselyAndSkipsExactly) {
+  testing::TempDir dir;
+  const std::string path = dir.File("cam00.avi");
+  const std::vector<Image> frames = WriteFrames(path, VideoCodec::kH264, 12);
+  VideoReader reader(path);
+  EXPECT_EQ(reader.info().frame_count, 12);
+  EXPECT_EQ(reader.info().fourcc, "H264");
+  Image frame;
+  std::vector<Image> decoded;
+  for (int i = 0; i < 12; ++i) {
+    ASSERT_TRUE(reader.Read(&frame)) << "frame " << i;
+    // x264 at its default rate factor (23) with 4:2:0 chroma on the noisy test frame: 33.8-35.5 dB.
+    EXPECT_GT(Psnr(frame, frames[i]), 31.0) << "frame " << i;
+    decoded.push_back(frame);
+  }
+  EXPECT_FALSE(reader.Read(&frame));
+  // Inter-frame coding: a skip decodes the frames before it, so it lands on the same picture.
+  VideoReader skipping(path);
+  skipping.SkipTo(9);
+  ASSERT_TRUE(skipping.Read(&frame));
+  EXPECT_EQ(frame.rgb, decoded[9].rgb);
+}
+
 TEST(VideoTest, SkipToLandsOnTheRequestedFrame) {
   testing::TempDir dir;
   const std::string path = dir.File("v.avi");
@@ -131,7 +154,8 @@ TEST(VideoTest, RefusesMisuseWithClearErrors) {
     EXPECT_THROW(big.Close(), IoError);
   }
   EXPECT_FALSE(std::filesystem::exists(dir.File("big.avi")));
-  EXPECT_THROW(ParseVideoCodec("h264"), InvalidInput);
+  EXPECT_THROW(ParseVideoCodec("hevc"), InvalidInput);
+  EXPECT_EQ(ParseVideoCodec("H264"), VideoCodec::kH264);
   EXPECT_EQ(ParseVideoCodec("MJPG"), VideoCodec::kMjpg);
 }
 
