@@ -54,7 +54,11 @@ int RunLandmarksCommand(int argc, char** argv) {
             "After snapping, fit the surface point to the detections (true/false)");
   flags.Add(app, "--max-surface-distance-mm",
             [](O& o) -> auto& { return o.multiview.max_surface_distance_mm; },
-            "Reject a triangulated point this far from the mesh");
+            "A triangulated point this far from the mesh is not snapped onto it");
+  flags.Add(app, "--max-rig-distance-mm",
+            [](O& o) -> auto& { return o.multiview.max_rig_distance_mm; },
+            "Where every frame's point lies off the mesh, take the landmark from the views and "
+            "the rig alone if within this distance of the mesh; 0 = off");
   AddLogFlags(app, &quiet, &verbose);
   if (const int code = ParseCommand(app, argc, argv); code >= 0) return code;
   ApplyLogFlags(quiet, verbose);

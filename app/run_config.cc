@@ -401,7 +401,10 @@ std::vector<KeyEntry> MakeTable() {
       FACECAP_NUM(int, landmarks, multiview.triangulation.gauss_newton_iterations, 0, 100,
                   "triangulation Gauss-Newton iterations"),
       FACECAP_NUM(double, landmarks, multiview.max_surface_distance_mm, 0, 1e4,
-                  "reject a triangulated point this far from the mesh, mm"),
+                  "a triangulated point this far from the mesh is not snapped onto it, mm"),
+      FACECAP_NUM(double, landmarks, multiview.max_rig_distance_mm, 0, 1e4,
+                  "where every frame's point lies off the mesh: from the views and rig alone "
+                  "within this distance, mm (0 = off)"),
       FACECAP_NUM(bool, landmarks, multiview.fit_on_surface, 0, 0,
                   "after snapping, fit the surface point to the detections"),
       FACECAP_NUM(double, landmarks, multiview.max_frame_deviation_mm, 0, 1e4,

@@ -65,6 +65,7 @@ std::vector<int> SpreadFrames(int count, int wanted) {
 
 const Rgb kWhite = {255, 255, 255};
 const Rgb kYellow = {255, 230, 0};
+const Rgb kCyan = {0, 220, 255};
 
 Rgb ColourOf(const std::string& name) {
   if (name.rfind("endocanthion", 0) == 0) return {230, 40, 40};
@@ -94,8 +95,13 @@ std::string LandmarksStageResult::ToText() const {
   }
   out << "\n";
   for (const LandmarkEstimate& l : landmarks) {
-    out << "  " << std::left << std::setw(20) << l.name << std::right << " vertex " << l.vertex
-        << "  frames " << l.frames_used << " used, " << l.frames_rejected << " rejected, "
+    out << "  " << std::left << std::setw(20) << l.name << std::right;
+    if (l.from_rig) {
+      out << " off the mesh by " << FormatFixed(l.off_mesh_mm, 1) << " mm (views and rig alone)";
+    } else {
+      out << " vertex " << l.vertex;
+    }
+    out << "  frames " << l.frames_used << " used, " << l.frames_rejected << " rejected, "
         << l.frames_failed << " failed; spread " << FormatFixed(l.spread_mm, 2) << " mm, "
         << FormatFixed(l.mean_views, 1) << " views, residual " << FormatFixed(l.mean_residual_px, 2)
         << " px";
@@ -233,6 +239,13 @@ LandmarksStageResult RunLandmarksStage(const std::string& session_dir,
   r.landmarks =
       TriangulateLandmarks(rig, sequence, detections, names, options.multiview, &failures);
   for (const std::string& f : failures) r.warnings.push_back(f);
+  for (const LandmarkEstimate& l : r.landmarks) {
+    if (l.from_rig) {
+      r.warnings.push_back(l.name + ": the tracked mesh does not reach it (" +
+                           FormatFixed(l.off_mesh_mm, 1) +
+                           " mm off): taken from the views and the rig alone, no vertex");
+    }
+  }
   const LandmarkEstimate* left = nullptr;
   const LandmarkEstimate* right = nullptr;
   for (const LandmarkEstimate& l : r.landmarks) {
@@ -310,18 +323,31 @@ LandmarksStageResult RunLandmarksStage(const std::string& session_dir,
       FillDisc(picture, d.points[p.index].x() + 0.5, d.points[p.index].y() + 0.5, 3.0,
                ColourOf(p.name));
     }
-    // The fused 3D landmarks (their vertex in this frame), reprojected: yellow rings.
+    // The fused 3D landmarks (their vertex in this frame), reprojected: yellow rings; those from
+    // the views and the rig alone (frame-0 point moved as its nearest vertex) in cyan.
     const PositionsD positions = sequence.Frame(f.sequence_frame).cast<double>();
+    const PositionsD frame0 = sequence.Frame(0).cast<double>();
     for (const LandmarkEstimate& l : r.landmarks) {
-      const Eigen::Vector2d px = rig.cameras[best].Project(positions.row(l.vertex).transpose());
-      if (px.allFinite()) DrawRing(picture, px.x() + 0.5, px.y() + 0.5, 6.0, kYellow);
+      Eigen::Vector3d x;
+      if (l.from_rig) {
+        Eigen::Index nearest = 0;
+        (frame0.rowwise() - l.surface_point.transpose()).rowwise().squaredNorm().minCoeff(&nearest);
+        x = l.surface_point + (positions.row(nearest) - frame0.row(nearest)).transpose();
+      } else {
+        x = positions.row(l.vertex).transpose();
+      }
+      const Eigen::Vector2d px = rig.cameras[best].Project(x);
+      if (px.allFinite()) {
+        DrawRing(picture, px.x() + 0.5, px.y() + 0.5, 6.0, l.from_rig ? kCyan : kYellow);
+      }
     }
     FillRect(picture, 0, 0, picture.width, 24, {0, 0, 0});
     DrawText(picture, 6, 3,
              "facecap landmarks: " + r.picture_camera + ", frame " +
                  std::to_string(first_frame + f.sequence_frame) +
                  "; dots: dlib's 68 points of this view (colour: the named ones)\n"
-                 "rings: the fused 3D landmarks reprojected; intercanthal width " +
+                 "rings: the fused 3D landmarks reprojected (cyan: off the mesh, from the "
+                 "views alone); intercanthal width " +
                  FormatFixed(r.intercanthal_mm, 2) + " mm",
              kWhite, 1);
   }
@@ -330,6 +356,7 @@ LandmarksStageResult RunLandmarksStage(const std::string& session_dir,
   LandmarkSet set;
   set.mm_per_unit = 1.0;
   for (const LandmarkEstimate& l : r.landmarks) {
+    // One from the views and the rig alone has a position and no vertex.
     set.landmarks.push_back({l.name, l.vertex, l.vertex_position});
   }
   nlohmann::json report;
@@ -351,6 +378,8 @@ LandmarksStageResult RunLandmarksStage(const std::string& session_dir,
         {{"name", l.name},
          {"vertex", l.vertex},
          {"surface_point", {l.surface_point.x(), l.surface_point.y(), l.surface_point.z()}},
+         {"from_rig", l.from_rig},
+         {"off_mesh_mm", l.off_mesh_mm},
          {"frames_used", l.frames_used},
          {"frames_rejected", l.frames_rejected},
          {"frames_failed", l.frames_failed},

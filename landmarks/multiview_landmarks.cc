@@ -25,6 +25,10 @@ void MultiViewLandmarkOptions::Check() const {
     throw InvalidInput("multi-view landmarks: view_bias_ratio must be at least 1, got " +
                        FormatNumber(view_bias_ratio));
   }
+  if (!(max_rig_distance_mm >= 0) || !std::isfinite(max_rig_distance_mm)) {
+    throw InvalidInput("multi-view landmarks: max_rig_distance_mm must be 0 (off) or positive, got " +
+                       FormatNumber(max_rig_distance_mm));
+  }
   if (!(max_view_bias_px >= 0) || !std::isfinite(max_view_bias_px)) {
     throw InvalidInput("multi-view landmarks: max_view_bias_px must be 0 (off) or positive, got " +
                        FormatNumber(max_view_bias_px));
@@ -194,8 +198,12 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
     double off_min_mm = 0.0, off_max_mm = 0.0;
   } failures_of_last;
   // Landmark l's estimate of every frame (carried to frame 0), from the views not excluded.
-  auto estimate_frames = [&](size_t l, const std::vector<bool>& excluded, int* failed) {
+  // Frames whose triangulation lies off the mesh (within max_rig_distance_mm) give a point from
+  // the views alone, carried to frame 0 by the motion of its nearest surface point: `off_mesh`.
+  auto estimate_frames = [&](size_t l, const std::vector<bool>& excluded, int* failed,
+                             std::vector<FrameEstimate>* off_mesh) {
     std::vector<FrameEstimate> estimates;
+    off_mesh->clear();
     *failed = 0;
     failures_of_last = Failures();
     for (size_t i = 0; i < detections.size(); ++i) {
@@ -238,6 +246,14 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
         w.off_min_mm = w.off_mesh == 0 ? hit.distance : std::min(w.off_min_mm, hit.distance);
         w.off_max_mm = std::max(w.off_max_mm, hit.distance);
         ++w.off_mesh;
+        if (hit.distance <= options.max_rig_distance_mm) {
+          Eigen::Vector3d motion = Eigen::Vector3d::Zero();  // of the nearest surface point
+          for (int k = 0; k < 3; ++k) {
+            const int v = triangles(hit.triangle, k);
+            motion += hit.barycentric[k] * (frame0.row(v) - positions[i].row(v)).transpose();
+          }
+          off_mesh->push_back({t.point_in_world + motion, t.views_used, t.rms_residual_px});
+        }
         continue;
       }
       int views = t.views_used;
@@ -268,8 +284,11 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
   };
 
   // Fuses the frames' estimates (median, rejection, mean, snap); false when none is left.
-  auto fuse = [&](size_t l, const std::vector<FrameEstimate>& e, int failed, LandmarkEstimate* r,
-                  SurfaceLocator::Hit* hit_out, std::vector<std::string>* why) {
+  // With from_rig, `e` are off-mesh points (see estimate_frames) and the result keeps the fused
+  // point instead of snapping it.
+  auto fuse = [&](size_t l, const std::vector<FrameEstimate>& e, int failed, bool from_rig,
+                  LandmarkEstimate* r, SurfaceLocator::Hit* hit_out,
+                  std::vector<std::string>* why) {
     *r = LandmarkEstimate();
     r->name = names[l];
     r->frames_failed = failed;
@@ -345,6 +364,16 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
     r->spread_mm = std::sqrt(spread / r->frames_used);
     const SurfaceLocator::Hit hit = locator0.Closest(mean);
     *hit_out = hit;
+    if (from_rig) {
+      // No vertex is claimed: the mesh does not reach the point.
+      r->from_rig = true;
+      r->frames_failed -= r->frames_used + r->frames_rejected;
+      r->off_mesh_mm = hit.distance;
+      r->surface_point = mean;
+      r->vertex = -1;
+      r->vertex_position = mean;
+      return true;
+    }
     r->surface_point = hit.point;
     // The nearest vertex of the surface point's triangle is its nearest vertex of the mesh in all
     // but degenerate cases; check the triangle's corners.
@@ -363,13 +392,14 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
 
   // Per camera, the median over the frames of |detection - projection of the fused material
   // point in that frame|, pixels (-1 where the camera has no detection of it).
-  auto view_bias = [&](size_t l, const SurfaceLocator::Hit& hit) {
+  // (`offset`: the fused point minus its nearest surface point, zero unless it came from the rig.)
+  auto view_bias = [&](size_t l, const SurfaceLocator::Hit& hit, const Eigen::Vector3d& offset) {
     std::vector<double> bias(cameras, -1.0);
     for (int c = 0; c < cameras; ++c) {
       std::vector<double> residuals;
       for (size_t i = 0; i < detections.size(); ++i) {
         if (!detections[i].views[c]) continue;
-        Eigen::Vector3d x = Eigen::Vector3d::Zero();
+        Eigen::Vector3d x = offset;
         for (int k = 0; k < 3; ++k) {
           x += hit.barycentric[k] * positions[i].row(triangles(hit.triangle, k)).transpose();
         }
@@ -389,10 +419,19 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
     int failed = 0;
     LandmarkEstimate r;
     SurfaceLocator::Hit hit;
-    const std::vector<FrameEstimate> first = estimate_frames(l, excluded, &failed);
-    const bool found = fuse(l, first, failed, &r, &hit, failures);
+    std::vector<FrameEstimate> off_mesh;
+    const std::vector<FrameEstimate> first = estimate_frames(l, excluded, &failed, &off_mesh);
+    // Only where no frame's point lies on the mesh do the views and the rig alone give it.
+    const bool from_rig = first.empty() && !off_mesh.empty();
+    std::vector<std::string> why;
+    const bool found = fuse(l, from_rig ? off_mesh : first, failed, from_rig, &r, &hit, &why);
+    if (failures) failures->insert(failures->end(), why.begin(), why.end());
     if (!found) continue;
-    r.view_bias_px = view_bias(l, hit);
+    const auto offset = [&](const LandmarkEstimate& e, const SurfaceLocator::Hit& h) {
+      return Eigen::Vector3d(e.from_rig ? Eigen::Vector3d(e.surface_point - h.point)
+                                        : Eigen::Vector3d::Zero());
+    };
+    r.view_bias_px = view_bias(l, hit, offset(r, hit));
     // A view whose detections stay off the fused point frame after frame is biased (the far
     // eye's inner corner behind the nasal bridge: 4-12 px where the others are within 2-3 px);
     // per frame it is not always the worst view and it pulls the point along the surface.
@@ -416,8 +455,10 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
         excluded[worst] = true;
         LandmarkEstimate again;
         SurfaceLocator::Hit again_hit;
-        const std::vector<FrameEstimate> second = estimate_frames(l, excluded, &failed);
-        if (fuse(l, second, failed, &again, &again_hit, nullptr)) {
+        const std::vector<FrameEstimate> second =
+            estimate_frames(l, excluded, &failed, &off_mesh);
+        if (fuse(l, from_rig ? off_mesh : second, failed, from_rig, &again, &again_hit,
+                 nullptr)) {
           LogVerbose("landmarks: " + names[l] + ": " + rig.cameras[worst].name +
                      "'s detections lie " + FormatFixed(r.view_bias_px[worst], 1) +
                      " px (median) from the fused point, the others' median " +

@@ -50,6 +50,12 @@ struct MultiViewLandmarkOptions {
   // wrong detection, or views that disagree: dlib's small disagreements between views are
   // amplified along depth, and some frames triangulate 5-9 mm off the surface): rejected.
   double max_surface_distance_mm = 5.0;
+  // Where every frame's point lies off the mesh (the reconstruction does not reach the landmark:
+  // smooth skin its stereo found no depth on, the shaded side), the landmark comes from the
+  // views and the rig alone: the frames' triangulations within this distance of the mesh (mm),
+  // each carried to frame 0 by the motion of its nearest surface point, fused as below. Such a
+  // landmark is marked (LandmarkEstimate::from_rig) and claims no vertex. 0 = off.
+  double max_rig_distance_mm = 25.0;
   // Instead of the nearest surface point, fit the surface point whose projections best match
   // the detections (2 unknowns on the surface instead of 3 in space; leave-one-out dropping of
   // views above max_residual_px). Measured, endocanthion error left / right: on the default
@@ -88,9 +94,14 @@ struct LandmarkEstimate {
   int vertex = -1;                                            // nearest vertex, frame 0
   Eigen::Vector3d vertex_position = Eigen::Vector3d::Zero();  // that vertex in frame 0, mm
   Eigen::Vector3d surface_point = Eigen::Vector3d::Zero();    // the surface point in frame 0, mm
+  // From the views and the rig alone (see max_rig_distance_mm): then vertex is -1, and
+  // surface_point and vertex_position are the fused triangulation, off_mesh_mm from the mesh.
+  bool from_rig = false;
+  double off_mesh_mm = 0;
   int frames_used = 0;                                        // frames whose estimate was kept
   int frames_rejected = 0;      // frames whose estimate failed the stability test
-  int frames_failed = 0;        // frames without a triangulation (too few views, off the mesh)
+  int frames_failed = 0;        // frames without an estimate (too few views, views disagree,
+                                // off the mesh unless from_rig)
   double spread_mm = 0;         // RMS distance of the kept estimates from the result (frame 0)
   double mean_views = 0;        // views used per kept frame
   double mean_residual_px = 0;  // RMS reprojection residual, mean over the kept frames

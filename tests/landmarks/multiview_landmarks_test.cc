@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <cmath>
 #include <random>
 
 #include "capture/canonical_face.h"
@@ -21,13 +22,31 @@ struct Scene {
 };
 
 // The refined canonical face moving rigidly (the head turning by up to 6 degrees and shifting by
-// up to 8 mm) over 6 frames, filmed by the arc of `cameras` cameras.
-Scene MakeScene(int cameras = 3) {
+// up to 8 mm) over 6 frames, filmed by the arc of `cameras` cameras. With hole_radius_mm, the
+// faces within that distance of the left inner eye corner are taken out, as when the
+// reconstruction does not reach it.
+Scene MakeScene(int cameras = 3, double hole_radius_mm = 0) {
   Scene scene;
   ArcRigOptions rig_options;
   rig_options.camera_count = cameras;
   scene.rig = MakeArcRig(rig_options);
-  const RefinedFace face = RefineFace(LoadCanonicalFace(), 8000);
+  RefinedFace face = RefineFace(LoadCanonicalFace(), 8000);
+  if (hole_radius_mm > 0) {
+    Mesh& mesh = face.mesh;
+    const Eigen::Vector3d corner = mesh.point(Mesh::VertexHandle(kCanonicalEndocanthionLeft));
+    mesh.request_face_status();
+    mesh.request_edge_status();
+    mesh.request_vertex_status();
+    for (const auto fh : mesh.faces()) {
+      for (const auto vh : mesh.fv_range(fh)) {
+        if ((mesh.point(vh) - corner).norm() < hole_radius_mm) {
+          mesh.delete_face(fh, true);
+          break;
+        }
+      }
+    }
+    mesh.garbage_collection();
+  }
   scene.sequence = MeshSequence(face.mesh);
   const PositionsD rest = MeshPositions(face.mesh);
   for (int f = 1; f < 6; ++f) {
@@ -199,14 +218,77 @@ TEST(MultiViewLandmarksTest, ALandmarkOffTheMeshSaysTheReconstructionDoesNotReac
     detections.push_back(frame);
   }
   std::vector<std::string> failures;
+  MultiViewLandmarkOptions mesh_only;
+  mesh_only.max_rig_distance_mm = 0;  // no landmark from the views alone
   const auto found = TriangulateLandmarks(scene.rig, scene.sequence, detections,
-                                          {"endocanthion_left"}, {}, &failures);
+                                          {"endocanthion_left"}, mesh_only, &failures);
   EXPECT_TRUE(found.empty());
   ASSERT_EQ(failures.size(), 1u);
   EXPECT_NE(failures[0].find("2 triangulated"), std::string::npos) << failures[0];
   EXPECT_NE(failures[0].find("mm off the tracked mesh"), std::string::npos) << failures[0];
   EXPECT_NE(failures[0].find("the reconstruction does not reach it"), std::string::npos)
       << failures[0];
+}
+
+// The mesh has a hole of 10 mm around the left inner eye corner (its stereo found no depth
+// there); the corner is detected with 0.5 px of noise while the head moves. By default it comes
+// from the views and the rig alone: marked, no vertex, at the true frame-0 point.
+TEST(MultiViewLandmarksTest, ALandmarkTheMeshDoesNotReachComesFromTheViewsAlone) {
+  const Scene full = MakeScene(3);
+  const Scene holed = MakeScene(3, 10.0);
+  const int left = kCanonicalEndocanthionLeft, right = kCanonicalEndocanthionRight;
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0.0, 0.5);
+  std::vector<FrameDetections> detections;
+  for (int f = 0; f < 6; ++f) {
+    FrameDetections frame;
+    frame.sequence_frame = f;
+    for (size_t c = 0; c < full.rig.cameras.size(); ++c) {
+      FaceDetection2d d;
+      for (auto& p : d.points) p.setZero();
+      const Camera& camera = full.rig.cameras[c];
+      d.points[42] = camera.Project(VertexAt(full.sequence, f, left)) +
+                     Eigen::Vector2d(noise(rng), noise(rng));
+      d.points[39] = camera.Project(VertexAt(full.sequence, f, right)) +
+                     Eigen::Vector2d(noise(rng), noise(rng));
+      frame.views.push_back(d);
+    }
+    detections.push_back(frame);
+  }
+  std::vector<std::string> failures;
+  const auto found =
+      TriangulateLandmarks(holed.rig, holed.sequence, detections,
+                           {"endocanthion_left", "endocanthion_right"}, {}, &failures);
+  ASSERT_EQ(found.size(), 2u);
+  const LandmarkEstimate& l = found[0];
+  const LandmarkEstimate& r = found[1];
+  const Eigen::Vector3d true_left = VertexAt(full.sequence, 0, left);
+  const Eigen::Vector3d true_right = VertexAt(full.sequence, 0, right);
+  const double left_mm = (l.surface_point - true_left).norm();
+  const double right_mm = (r.surface_point - true_right).norm();
+  std::printf("left from the views alone: %.3f mm from the truth, %.1f mm off the mesh, %d "
+              "frames; right on the mesh: %.3f mm\n",
+              left_mm, l.off_mesh_mm, l.frames_used, right_mm);
+  EXPECT_TRUE(l.from_rig);
+  EXPECT_EQ(l.vertex, -1);
+  EXPECT_GT(l.off_mesh_mm, 5.0);  // beyond max_surface_distance_mm: it could not be snapped
+  EXPECT_EQ(l.frames_used, 6);
+  EXPECT_EQ(l.frames_failed, 0);
+  // Carried to frame 0 by the motion of the hole's rim, which moves rigidly with the corner
+  // here: only the detections' noise remains (0.5 px at 1 px = 0.6 mm over 3 views, 6 frames).
+  EXPECT_LT(left_mm, 0.5);
+  EXPECT_FALSE(r.from_rig);
+  EXPECT_GE(r.vertex, 0);
+  EXPECT_LT(right_mm, 0.5);
+  // Off, the same corner is left out and the reason names the reconstruction.
+  MultiViewLandmarkOptions mesh_only;
+  mesh_only.max_rig_distance_mm = 0;
+  failures.clear();
+  const auto without = TriangulateLandmarks(holed.rig, holed.sequence, detections,
+                                            {"endocanthion_left"}, mesh_only, &failures);
+  EXPECT_TRUE(without.empty());
+  ASSERT_EQ(failures.size(), 1u);
+  EXPECT_NE(failures[0].find("does not reach it"), std::string::npos) << failures[0];
 }
 
 TEST(MultiViewLandmarksTest, InvalidInputs) {
@@ -221,6 +303,12 @@ TEST(MultiViewLandmarksTest, InvalidInputs) {
   detections[0].sequence_frame = 6;
   EXPECT_THROW(TriangulateLandmarks(scene.rig, scene.sequence, detections, {"pronasale"}),
                InvalidInput);
+  detections[0].sequence_frame = 0;
+  for (double bad : {-1.0, std::nan("")}) {
+    MultiViewLandmarkOptions options;
+    options.max_rig_distance_mm = bad;
+    EXPECT_THROW(options.Check(), InvalidInput);
+  }
 }
 
 }  // namespace
