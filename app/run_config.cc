@@ -344,6 +344,8 @@ std::vector<KeyEntry> MakeTable() {
                   "projections closer to the image border are not used, px"),
       FACECAP_NUM(int, reconstruct, tracking.large_patch_radius_px, 0, 30,
                   "where the flow's patch has too little texture: Lucas-Kanade over windows of this radius, px (0 = off)"),
+      FACECAP_NUM(bool, reconstruct, tracking.velocity_seed, 0, 0,
+                  "seed the frame-to-frame flow with the last frame's motion"),
       FACECAP_NUM(int, reconstruct, tracking.patch_radius_px, 0, 50,
                   "flow check patch radius, px (0 = no test)"),
       FACECAP_NUM(double, reconstruct, tracking.min_gradient, 0, 255,

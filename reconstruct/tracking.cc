@@ -223,7 +223,7 @@ cv::Rect FlowRegion(const std::vector<const std::vector<Eigen::Vector2d>*>& pixe
 // temporal candidate, indexed with the new region's width. So a call without an initial flow
 // after one with a smaller region reads past that pyramid: stale candidates at wrong pixels,
 // or a segfault (seen on a 1280x1024 session with the large-window tracking). The tracker
-// therefore keeps one DIS object per camera for each pass.
+// therefore keeps one DIS object per camera for each pass, each always called the same way.
 cv::Mat ComputeFlow(cv::DISOpticalFlow& dis, const cv::Mat& from, const cv::Mat& to,
                     const cv::Rect& region, const cv::Mat& initial) {
   const cv::Mat a = from(region).clone(), b = to(region).clone();
@@ -1009,15 +1009,15 @@ TrackingResult TrackMesh(const CameraRig& rig, TrackingFrameSource& frames,
       ComputeView(rig.cameras[c], reference, normals, triangles, options, &anchor_views[c]);
     });
   }
-  // One DIS object per camera and pass (see ComputeFlow): the sequential pass never gives an
-  // initial flow, the anchor pass always does.
+  // One DIS object per camera and pass (see ComputeFlow): the anchor pass always gives an
+  // initial flow, the sequential pass always or never (TrackingOptions::velocity_seed).
   std::vector<cv::Ptr<cv::DISOpticalFlow>> sequential_dis(cameras), anchor_dis(cameras);
   for (int c = 0; c < cameras; ++c) {
     sequential_dis[c] = MakeFlow(options.flow_preset);
     anchor_dis[c] = MakeFlow(options.flow_preset);
   }
 
-  PositionsD previous = reference;
+  PositionsD previous = reference, before_previous = reference;
   std::vector<View> previous_views = anchor_views;
   std::vector<View> predicted_views(cameras);
   std::vector<std::vector<Eigen::Vector2d>> sequential(cameras), observed(cameras);
@@ -1044,8 +1044,20 @@ TrackingResult TrackMesh(const CameraRig& rig, TrackingFrameSource& frames,
       const View& view = previous_views[c];
       sequential_region[c] =
           FlowRegion({&view.pixels}, camera.width, camera.height, options.flow_margin_px);
-      sequential_flow[c] = ComputeFlow(*sequential_dis[c], previous_frames[c].grey, current_images[c],
-                                       sequential_region[c], cv::Mat());
+      // Seeded (TrackingOptions::velocity_seed) with the flow the last frame's motion implies
+      // if it went on: zero at the first frame, so every call of this object has a seed.
+      cv::Mat seed;
+      if (options.velocity_seed) {
+        std::vector<Eigen::Vector2d> ahead(n);
+        for (int v = 0; v < n; ++v) {
+          const Eigen::Vector3d x = 2.0 * previous.row(v).transpose() -
+                                    before_previous.row(v).transpose();
+          ahead[v] = camera.Project(x);
+        }
+        seed = PredictedFlow(view.raster, triangles, view.pixels, ahead, sequential_region[c]);
+      }
+      sequential_flow[c] = ComputeFlow(*sequential_dis[c], previous_frames[c].grey,
+                                       current_images[c], sequential_region[c], seed);
       sequential[c].assign(n, missing);
       std::vector<int> retry;
       std::vector<Eigen::Vector2d> retry_points, retry_starts;
@@ -1224,6 +1236,7 @@ TrackingResult TrackMesh(const CameraRig& rig, TrackingFrameSource& frames,
     tbb::parallel_for(0, cameras, [&](int c) {
       ComputeView(rig.cameras[c], current, current_normals, triangles, options, &previous_views[c]);
     });
+    before_previous = previous;
     previous = current;
     tbb::parallel_for(0, cameras, [&](int c) {
       previous_frames[c] = MakeGreyFrame(std::move(current_images[c]));

@@ -195,11 +195,20 @@ struct TrackingOptions {
   // (2 large_patch_radius_px + 1)^2 pixels started where the dense flow points (the anchor
   // flow's: started at the sequential observation), checked on that window with the gradient
   // threshold scaled down by the windows' side ratio and the same correlation threshold. 0 = off.
-  // Opt-in, experimental: on a natural-skin take at 640x480 (30 frames) it gave data for 95 % of
-  // the vertices instead of 15 % (tracked RMS 0.96 -> 0.70 mm), but with it a natural-skin take
-  // at 1280x1024 crashed inside OpenCV's DIS flow at its last frame (deterministically; without
-  // it the take tracks), which is not understood yet. 12 is the radius measured.
+  // Opt-in: on a natural-skin take at 640x480 (30 frames) it gave data for 95 % of the vertices
+  // instead of 15 % (tracked RMS 0.96 -> 0.70 mm). Last-frame drift with the velocity seed on
+  // (benchmarks/degradation.sh sessions): natural 0.326 -> 0.364 mm, combined 0.680 -> 0.655,
+  // combined at twice the pace 4.29 -> 2.78, for 1.5-2.5x the tracking time; not a clear gain,
+  // so off. (The crash it once showed at 1280x1024 was OpenCV's DIS reusing a stale initial
+  // flow: see tracking.cc's ComputeFlow.) 12 is the radius measured.
   int large_patch_radius_px = 0;
+  // The sequential flow (t-1 -> t) is given, as DIS's initial candidate, the flow the mesh's
+  // last motion (t-2 -> t-1) implies if it went on; DIS keeps it only where it matches better
+  // than its own coarse-to-fine estimate, so a motion that stops or turns costs nothing.
+  // Last-frame drift without -> with it (benchmarks/degradation.sh sessions, 640x480): speckle
+  // 0.225 -> 0.225 mm, natural 0.426 -> 0.326, combined 0.746 -> 0.680, combined at twice the
+  // pace (80 frames, 622 mm/s) 4.48 -> 4.29.
+  bool velocity_seed = true;
 
   // Anchor term (see the header comment): the weight of the anchor flow in the blend, in [0, 1]
   // (0 = sequential flow only: drift accumulates; 1 = anchor only), and the largest disagreement
