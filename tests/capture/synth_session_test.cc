@@ -497,6 +497,7 @@ TEST(SynthConfigTest, ValuesOverrideDefaultsAndErrorsNameKeyAndLine) {
   EXPECT_EQ(o.codec, VideoCodec::kMjpg);
   EXPECT_EQ(o.frames, 20);
   EXPECT_NE(o.timeline_yaml.find("speech"), std::string::npos);
+  EXPECT_EQ(LoadSynthConfig(write("video:\n  codec: h264\n")).codec, VideoCodec::kH264);
 
   auto error = [&](const std::string& text) -> std::string {
     try {
@@ -514,7 +515,7 @@ TEST(SynthConfigTest, ValuesOverrideDefaultsAndErrorsNameKeyAndLine) {
   EXPECT_NE(type.find("face.vertices"), std::string::npos) << type;
   EXPECT_NE(error("rig:\n  cameras: 2.5\n").find("whole number"), std::string::npos);
   EXPECT_NE(error("rig:\n  cameras: 40\n").find("camera_count"), std::string::npos);
-  EXPECT_NE(error("video:\n  codec: h264\n").find("c.yaml:2:"), std::string::npos);
+  EXPECT_NE(error("video:\n  codec: hevc\n").find("c.yaml:2:"), std::string::npos);
   EXPECT_NE(error("performance:\n  frames: 10\n").find("16 poses"), std::string::npos);
   EXPECT_NE(error("sync: [1, 2]\n").find("expected a map"), std::string::npos);
   EXPECT_NE(error("render:\n  lighting: candle\n").find("studio or key"), std::string::npos);
