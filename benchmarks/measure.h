@@ -8,13 +8,12 @@
 #include <algorithm>
 #include <vector>
 
+#include "core/stats.h"
+
 namespace facecap::bench {
 
-inline double Median(std::vector<double> values) {
-  if (values.empty()) return 0.0;
-  std::sort(values.begin(), values.end());
-  return values[values.size() / 2];
-}
+// The median of the runs: core/stats.h's (the mean of the middle pair for an even count).
+using facecap::Median;
 
 inline double CpuSeconds() {
   rusage usage{};

@@ -19,6 +19,7 @@ add_library(facecap_core
   rigid.cc
   sequence.cc
   session_lock.cc
+  stats.cc
   synthetic_surfaces.cc
   yaml_config.cc
 )

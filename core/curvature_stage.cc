@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/stats.h"
 #include "core/files.h"
 #include "core/landmarks_file.h"
 #include "core/log.h"
@@ -63,15 +64,6 @@ double ResolveMmPerUnit(const Mesh& mesh, const std::optional<double>& mm_per_un
   return MmPerUnitFromEndocanthions(landmarks, width_mm);
 }
 
-namespace {
-double Median(std::vector<float> values) {
-  if (values.empty()) return 0;
-  const size_t mid = values.size() / 2;
-  std::nth_element(values.begin(), values.begin() + mid, values.end());
-  return values[mid];
-}
-}  // namespace
-
 CurvatureSummary RunCurvatureJob(const CurvatureJob& job) {
   job.Check();
   CheckOutputFile(job.out_path, "curvature", {job.mesh_path, job.landmarks_path});
@@ -103,7 +95,7 @@ CurvatureSummary RunCurvatureJob(const CurvatureJob& job) {
   summary.ring_histogram = neighbourhoods.RingHistogram();
   for (const uint8_t f : neighbourhoods.forced) summary.forced_rings += f;
   summary.undetermined = c.num_undetermined;
-  std::vector<float> abs_h(c.H.size()), abs_k(c.K.size());
+  std::vector<double> abs_h(c.H.size()), abs_k(c.K.size());
   int positive = 0, negative = 0;
   const double s = summary.mm_per_unit;
   for (Eigen::Index v = 0; v < c.H.size(); ++v) {

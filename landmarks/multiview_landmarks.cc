@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "core/error.h"
+#include "core/stats.h"
 #include "core/log.h"
 #include "reconstruct/register.h"
 
@@ -36,16 +37,6 @@ void MultiViewLandmarkOptions::Check() const {
 }
 
 namespace {
-
-double Median(std::vector<double> values) {
-  const size_t mid = values.size() / 2;
-  std::nth_element(values.begin(), values.begin() + mid, values.end());
-  double m = values[mid];
-  if (values.size() % 2 == 0) {
-    m = 0.5 * (m + *std::max_element(values.begin(), values.begin() + mid));
-  }
-  return m;
-}
 
 struct FrameEstimate {
   Eigen::Vector3d point_in_frame0;

@@ -20,6 +20,7 @@
 #include <unordered_map>
 
 #include "core/error.h"
+#include "core/stats.h"
 #include "core/files.h"
 #include "core/log.h"
 #include "core/ply.h"
@@ -588,16 +589,6 @@ Eigen::Vector2d ProjectColmap(const ColmapCamera& camera, const Eigen::Vector3d&
 
 namespace {
 
-double Median(std::vector<double> values) {
-  if (values.empty()) return 0.0;
-  const size_t mid = values.size() / 2;
-  std::nth_element(values.begin(), values.begin() + mid, values.end());
-  double median = values[mid];
-  if (values.size() % 2 == 0)
-    median = 0.5 * (median + *std::max_element(values.begin(), values.begin() + mid));
-  return median;
-}
-
 double Mean(const std::vector<double>& values) {
   if (values.empty()) return 0.0;
   double sum = 0.0;
@@ -647,7 +638,7 @@ ReprojectionErrors ComputeReprojectionErrors(const ColmapModel& model) {
   }
   result.observations = static_cast<int64_t>(all.size());
   result.mean_px = Mean(all);
-  result.median_px = Median(all);
+  result.median_px = all.empty() ? 0.0 : Median(all);  // 0 like the mean: no observations
   return result;
 }
 

@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/stats.h"
 #include "core/geometry.h"
 #include "core/landmarks_file.h"
 #include "core/log.h"
@@ -379,13 +380,6 @@ class Matcher {
   double min_cos_;
   bool reject_boundary_;
 };
-
-double Median(std::vector<double> values) {
-  if (values.empty()) return 0.0;
-  const size_t mid = values.size() / 2;
-  std::nth_element(values.begin(), values.begin() + mid, values.end());
-  return values[mid];
-}
 
 // Throws when too few correspondences survive to constrain the deformation.
 void CheckOverlap(const Correspondences& c, const NonrigidIcpOptions& options, const char* stage) {
