@@ -22,6 +22,7 @@
 #include "core/mesh_io.h"
 #include "core/output_folder.h"
 #include "core/rigid.h"
+#include "core/smooth.h"
 #include "landmarks/mesh_landmarks.h"
 #include "reconstruct/register.h"
 
@@ -46,16 +47,6 @@ const MeasureSpec kMeasures[] = {
 };
 
 Eigen::Vector3d Row(const PositionsD& p, int v) { return p.row(v).transpose(); }
-
-double Smoothstep01(double t) {
-  t = std::clamp(t, 0.0, 1.0);
-  return t * t * (3.0 - 2.0 * t);
-}
-
-// 1 within `inner`, 0 beyond `outer`, smooth between.
-double Bump(double distance, double inner, double outer) {
-  return 1.0 - Smoothstep01((distance - inner) / (outer - inner));
-}
 
 void CheckPositive(const char* name, double value) {
   if (!std::isfinite(value) || value <= 0.0) {
@@ -143,7 +134,7 @@ struct Regions {
   double At(const Eigen::Vector3d& p) const {
     double sum = 0.0, weighted = 0.0;
     for (const Bumped& b : bumps) {
-      const double g = Bump((p - b.centre).norm(), b.inner, b.outer);
+      const double g = PlateauBump((p - b.centre).norm(), b.inner, b.outer);
       sum += g;
       weighted += g * (b.ratio - face);
     }
@@ -411,7 +402,7 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
   auto transfer_at = [&](const Eigen::Vector3d& p) -> Eigen::Matrix3d {
     Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
     for (const LidTurn& l : lid_turns) {
-      const double g = Bump((p - l.centre).norm(), l.inner, l.outer);
+      const double g = PlateauBump((p - l.centre).norm(), l.inner, l.outer);
       if (g > 0.0) q = Eigen::Quaterniond::Identity().slerp(g, l.turn) * q;
     }
     return regions.At(p) * q.toRotationMatrix() * similarity.rotation;

@@ -15,6 +15,7 @@
 
 #include "capture/seeded_random.h"
 #include "core/error.h"
+#include "core/smooth.h"
 
 namespace facecap {
 namespace {
@@ -44,11 +45,6 @@ uint64_t SplitMix64(uint64_t x) {
   x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
   x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
   return x ^ (x >> 31);
-}
-
-double Smoothstep(double edge0, double edge1, double x) {
-  const double t = std::clamp((x - edge0) / (edge1 - edge0), 0.0, 1.0);
-  return t * t * (3.0 - 2.0 * t);
 }
 
 Eigen::Vector3d SrgbColour(const Rgb& c) {

@@ -21,6 +21,7 @@
 #include <utility>
 
 #include "core/error.h"
+#include "core/smooth.h"
 #include "core/yaml_config.h"
 #include "core/geometry.h"
 
@@ -112,10 +113,6 @@ constexpr int kPogonion = 199;    // (0, -105.27, 14.23)
 constexpr int kMenton = 152;      // (0, -119.89, 5.07), the chin's lowest point
 }  // namespace lm
 
-double Smoothstep(double t) {
-  t = std::clamp(t, 0.0, 1.0);
-  return t * t * (3.0 - 2.0 * t);
-}
 // A smooth bump with compact support: (1 - r^2)^3 for r < 1, else 0 (C2 at r = 1, half height
 // at r = 0.52).
 double Bump(double r) {

@@ -8,6 +8,7 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "core/mesh_io.h"
+#include "core/smooth.h"
 
 namespace facecap {
 
@@ -29,10 +30,7 @@ void CheckRatio(const char* name, double value) {
 
 double Bump(const TargetFaceWarp::Region& r, const Eigen::Vector3d& p) {
   const double rho = ((p - r.center).array() / r.radii.array()).matrix().norm();
-  if (rho <= 0.5) return 1.0;
-  if (rho >= 1.0) return 0.0;
-  const double t = (rho - 0.5) / 0.5;
-  return 1.0 - t * t * (3.0 - 2.0 * t);
+  return PlateauBump(rho, 0.5, 1.0);
 }
 
 // The warp before the global scale.

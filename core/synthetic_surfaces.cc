@@ -9,6 +9,7 @@
 
 #include "core/error.h"
 #include "core/geometry.h"
+#include "core/smooth.h"
 
 namespace facecap {
 namespace {
@@ -427,11 +428,6 @@ FaceLikeSurface MakeFaceLikeSurface(int approx_vertices, const SurfaceOptions& o
 }
 
 namespace {
-
-double Smoothstep(double e0, double e1, double x) {
-  const double t = std::clamp((x - e0) / (e1 - e0), 0.0, 1.0);
-  return t * t * (3 - 2 * t);
-}
 
 // Activation of expression `k` of `count` at time t in [0, 1): each in turn over the first
 // half, then all together in the second half.
