@@ -7,6 +7,7 @@
 #include <iomanip>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 #include "capture/camera_rig.h"
@@ -21,6 +22,7 @@
 #include "core/mesh_io.h"
 #include "core/output_folder.h"
 #include "core/sequence.h"
+#include "reconstruct/register.h"
 
 namespace facecap {
 
@@ -324,15 +326,22 @@ LandmarksStageResult RunLandmarksStage(const std::string& session_dir,
                ColourOf(p.name));
     }
     // The fused 3D landmarks (their vertex in this frame), reprojected: yellow rings; those from
-    // the views and the rig alone (frame-0 point moved as its nearest vertex) in cyan.
+    // the views and the rig alone in cyan, carried from frame 0 by the motion of their nearest
+    // surface point, as multiview_landmarks.h carries them.
     const PositionsD positions = sequence.Frame(f.sequence_frame).cast<double>();
     const PositionsD frame0 = sequence.Frame(0).cast<double>();
+    const Triangles triangles = MeshTriangles(sequence.topology());
+    std::optional<SurfaceLocator> locator0;
     for (const LandmarkEstimate& l : r.landmarks) {
       Eigen::Vector3d x;
       if (l.from_rig) {
-        Eigen::Index nearest = 0;
-        (frame0.rowwise() - l.surface_point.transpose()).rowwise().squaredNorm().minCoeff(&nearest);
-        x = l.surface_point + (positions.row(nearest) - frame0.row(nearest)).transpose();
+        if (!locator0) locator0.emplace(triangles, frame0);
+        const SurfaceLocator::Hit hit = locator0->Closest(l.surface_point);
+        x = l.surface_point;
+        for (int k = 0; k < 3; ++k) {
+          const int v = triangles(hit.triangle, k);
+          x += hit.barycentric[k] * (positions.row(v) - frame0.row(v)).transpose();
+        }
       } else {
         x = positions.row(l.vertex).transpose();
       }

@@ -418,11 +418,9 @@ std::vector<LandmarkEstimate> TriangulateLandmarks(const CameraRig& rig,
     const bool found = fuse(l, from_rig ? off_mesh : first, failed, from_rig, &r, &hit, &why);
     if (failures) failures->insert(failures->end(), why.begin(), why.end());
     if (!found) continue;
-    const auto offset = [&](const LandmarkEstimate& e, const SurfaceLocator::Hit& h) {
-      return Eigen::Vector3d(e.from_rig ? Eigen::Vector3d(e.surface_point - h.point)
-                                        : Eigen::Vector3d::Zero());
-    };
-    r.view_bias_px = view_bias(l, hit, offset(r, hit));
+    const Eigen::Vector3d offset =
+        r.from_rig ? Eigen::Vector3d(r.surface_point - hit.point) : Eigen::Vector3d::Zero();
+    r.view_bias_px = view_bias(l, hit, offset);
     // A view whose detections stay off the fused point frame after frame is biased (the far
     // eye's inner corner behind the nasal bridge: 4-12 px where the others are within 2-3 px);
     // per frame it is not always the worst view and it pulls the point along the surface.
