@@ -55,6 +55,36 @@ bool IsColorProperty(const std::string& name) {
          name == "diffuse_red" || name == "diffuse_green" || name == "diffuse_blue";
 }
 
+// OpenMesh 9.0 reads a binary PLY's coordinates, normals and texture coordinates (x y z nx ny nz
+// u v s t of the vertex element) only as float or double, and its colours (red green blue alpha,
+// diffuse_*) as anything but double. For another type it prints "unsupported conversion" and
+// does not step over the value, so every later value comes from the wrong bytes (a face list
+// length of millions: gigabytes allocated; found by fuzzing). Such files are refused, naming the
+// property, before OpenMesh reads them.
+void CheckOpenMeshReadsTheTypes(const PlyHeader& header, const std::string& path) {
+  if (header.format == PlyHeader::Format::kAscii) return;
+  const PlyElement* vertex = header.Find("vertex");
+  if (vertex == nullptr) return;
+  for (const PlyProperty& p : vertex->properties) {
+    if (p.is_list) continue;
+    const std::string& n = p.name;
+    const bool geometric = n == "x" || n == "y" || n == "z" || n == "nx" || n == "ny" ||
+                           n == "nz" || n == "u" || n == "v" || n == "s" || n == "t";
+    const bool is_float = p.type == PlyType::kFloat32 || p.type == PlyType::kFloat64;
+    if (geometric && !is_float) {
+      throw InvalidInput(path + ": PLY header line " + std::to_string(vertex->header_line) +
+                         ": vertex property " + n + " is not float or double (OpenMesh reads "
+                         "coordinates, normals and texture coordinates of binary files only as "
+                         "float or double)");
+    }
+    if (IsColorProperty(n) && p.type == PlyType::kFloat64) {
+      throw InvalidInput(path + ": PLY header line " + std::to_string(vertex->header_line) +
+                         ": vertex property " + n + " is double (OpenMesh reads colours of "
+                         "binary files as integers or float only)");
+    }
+  }
+}
+
 // Changes "property uchar NAME" (or char, uint8, int8) to "property int NAME" in an ASCII PLY
 // header for every scalar property but colours; returns the names changed.
 std::vector<std::string> RetypeCharPropertiesAsInt(std::string* header) {
@@ -336,6 +366,7 @@ Mesh ReadMesh(const std::string& path, const MeshReadOptions& options, MeshReadR
   if (ply) {
     const PlyHeader header = ParsePlyHeader(bytes.data(), bytes.size(), path);
     CheckPlyBody(bytes.data(), bytes.size(), header, path, PlyMeshRequirements{});
+    CheckOpenMeshReadsTheTypes(header, path);
     expected_vertices = header.Find("vertex")->count;
     expected_faces = header.Find("face")->count;
     // An ASCII file with char properties is read with those properties declared as int (see

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <random>
 #include <set>
 #include <sstream>
@@ -596,5 +597,88 @@ TEST(MeshIoHostile, BadObjLinesAreRefusedWithTheirLineNumber) {
   }
 }
 
+// Little-endian bytes of `value` as PLY type `type` (one of the names of core/ply.h).
+std::string PlyBytes(const std::string& type, double value) {
+  std::string out;
+  auto put = [&out](const auto v) {
+    out.append(reinterpret_cast<const char*>(&v), sizeof(v));
+  };
+  if (type == "char" || type == "int8") put(static_cast<int8_t>(value));
+  else if (type == "uchar" || type == "uint8") put(static_cast<uint8_t>(value));
+  else if (type == "short" || type == "int16") put(static_cast<int16_t>(value));
+  else if (type == "ushort" || type == "uint16") put(static_cast<uint16_t>(value));
+  else if (type == "int" || type == "int32") put(static_cast<int32_t>(value));
+  else if (type == "uint" || type == "uint32") put(static_cast<uint32_t>(value));
+  else if (type == "float" || type == "float32") put(static_cast<float>(value));
+  else put(value);
+  return out;
+}
+
+// Found by fuzzing: OpenMesh 9.0 reads a binary PLY's coordinates, normals and texture
+// coordinates only as float or double, its colours as anything but double. For another type it
+// prints "unsupported conversion" and does not step over the value, so every later value came
+// from the wrong bytes (z as int32: a face's list length of millions, gigabytes allocated). Every
+// type of core/ply.h in every vertex property OpenMesh interprets, and in one it does not know, is
+// either read exactly or refused with one InvalidInput naming the property.
+TEST(MeshIoHostile, EveryPropertyTypeIsReadExactlyOrRefused) {
+  TempDir dir;
+  const std::vector<std::string> types = {"char",  "uchar",  "short",  "ushort",  "int",    "uint",
+                                          "float", "double", "int8",   "uint8",   "int16",  "uint16",
+                                          "int32", "uint32", "float32", "float64"};
+  const std::set<std::string> geometric = {"z", "nx", "ny", "nz", "u", "v", "s", "t"};
+  const std::set<std::string> colours = {"red", "green", "blue", "alpha", "diffuse_red"};
+  std::vector<std::string> roles(geometric.begin(), geometric.end());
+  roles.insert(roles.end(), colours.begin(), colours.end());
+  roles.push_back("quality");  // not one of OpenMesh's: a custom property
+  int read = 0, refused = 0;
+  for (const std::string& role : roles) {
+    for (const std::string& type : types) {
+      SCOPED_TRACE(role + " as " + type);
+      const bool is_float = type == "float" || type == "double" || type.rfind("float", 0) == 0;
+      const bool is_double = type == "double" || type == "float64";
+      const bool readable =
+          geometric.count(role) ? is_float : colours.count(role) ? !is_double : true;
+      // Three vertices (x, y float; `role` of `type`, value 1), one triangle (uchar, int).
+      std::string header = "ply\nformat binary_little_endian 1.0\nelement vertex 3\n"
+                           "property float x\nproperty float y\n";
+      if (role != "z") header += "property float z\n";
+      header += "property " + type + " " + role + "\n";
+      header += "element face 1\nproperty list uchar int vertex_indices\nend_header\n";
+      std::string body;
+      const double xy[3][2] = {{0, 0}, {2, 0}, {0, 3}};
+      for (const auto& v : xy) {
+        body += PlyBytes("float", v[0]) + PlyBytes("float", v[1]);
+        if (role != "z") body += PlyBytes("float", 1.0);
+        body += PlyBytes(type, 1.0);
+      }
+      body += PlyBytes("uchar", 3) + PlyBytes("int", 0) + PlyBytes("int", 1) + PlyBytes("int", 2);
+      const std::string path = dir.File(role + "_" + type + ".ply");
+      WriteText(path, header + body);
+      if (readable) {
+        const Mesh mesh = ReadMesh(path);
+        ASSERT_EQ(mesh.n_vertices(), 3u);
+        ASSERT_EQ(mesh.n_faces(), 1u);
+        for (int i = 0; i < 3; ++i) {
+          const auto p = mesh.point(Mesh::VertexHandle(i));
+          EXPECT_EQ(p[0], xy[i][0]);
+          EXPECT_EQ(p[1], xy[i][1]);
+          EXPECT_EQ(p[2], 1.0);
+        }
+        ++read;
+      } else {
+        try {
+          (void)ReadMesh(path);
+          ADD_FAILURE() << "read";
+        } catch (const InvalidInput& e) {
+          EXPECT_NE(std::string(e.what()).find("vertex property " + role + " is"),
+                    std::string::npos) << e.what();
+        }
+        ++refused;
+      }
+    }
+  }
+  EXPECT_EQ(read, 4 * 8 + 14 * 5 + 16);
+  EXPECT_EQ(refused, 12 * 8 + 2 * 5);
+}
 }  // namespace
 }  // namespace facecap

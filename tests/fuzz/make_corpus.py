@@ -110,6 +110,14 @@ def ply_corpus():
         vertex_rows=[f"{v[0]} {v[1]} {v[2]} -300" for v in TETRA_V])
     c["bad_nonmanifold.ply"] = ply_ascii(
         vertices=TETRA_V + [(1, 1, 1)], faces=TETRA_F + [(1, 2, 4), (2, 1, 0)])
+    # Found by fuzzing: OpenMesh reads binary coordinates only as float or double; an int32 z
+    # put it out of step with the bytes and a list length of millions made it allocate gigabytes.
+    header = ("ply\nformat binary_little_endian 1.0\nelement vertex 4\n"
+              "property float x\nproperty float y\nproperty int32 z\n"
+              "element face 4\nproperty list int int vertex_indices\nend_header\n").encode()
+    body = b"".join(struct.pack("<2fi", v[0], v[1], int(v[2])) for v in TETRA_V)
+    body += b"".join(struct.pack(f"<i{len(f)}i", len(f), *f) for f in TETRA_F)
+    c["bad_int32_z_binary.ply"] = header + body
     return c
 
 
