@@ -41,7 +41,7 @@ endif()
 # Reference BLAS and LAPACK for every facecap binary, whatever the machine's alternatives say.
 # Debian prefers ATLAS once colmap or libceres3 pull it in, and with ATLAS cv::calibrateCamera
 # (LAPACK SVDs inside OpenCV) gives results that depend on the 32-byte alignment of its heap
-# buffers: capture/rig.yaml changed in its last digits from run to run (issue 16). An RPATH
+# buffers: capture/rig.yaml changed in its last digits from run to run. An RPATH
 # (DT_RPATH, which unlike DT_RUNPATH also serves the libraries' own dependencies) puts Debian's
 # reference libblas3 / liblapack3 first for facecap's processes only; the machine stays as it is.
 option(FACECAP_REFERENCE_LAPACK "Run facecap's binaries with the reference BLAS/LAPACK" ON)
@@ -60,12 +60,19 @@ find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
 
+# The layers, lowest first (ARCHITECTURE.md; scripts/check_structure.py keeps them so): each
+# folder builds one library and includes headers of its own layer and those below it only.
 add_subdirectory(core)
 add_subdirectory(capture)
+add_subdirectory(synth)
 add_subdirectory(reconstruct)
 add_subdirectory(landmarks)
+add_subdirectory(interpolate)
 add_subdirectory(select)
+add_subdirectory(export)
 add_subdirectory(animate)
+add_subdirectory(report)
+add_subdirectory(pipeline)
 add_subdirectory(app)
 
 if(FACECAP_BUILD_TESTS)

@@ -12,8 +12,6 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "animate/c3d.h"
-#include "animate/feature_points_file.h"
 #include "core/error.h"
 #include "core/files.h"
 #include "core/json_file.h"
@@ -21,6 +19,9 @@
 #include "core/mesh_io.h"
 #include "core/output_folder.h"
 #include "core/sequence.h"
+#include "core/session_layout.h"
+#include "export/c3d.h"
+#include "select/feature_points_file.h"
 
 namespace facecap {
 
@@ -195,9 +196,9 @@ AnimateResult RunAnimate(const AnimateJob& job) {
   Stopwatch total, watch;
   std::string session = fs::path(job.session).lexically_normal().string();
   while (session.size() > 1 && session.back() == '/') session.pop_back();
-  const std::string sequence_path = session + "/reconstruct/sequence.ply";
-  const std::string cache_path = session + "/reconstruct/sequence.pc2";
-  const std::string points_path = session + "/select/feature_points.json";
+  const std::string sequence_path = SessionPath(session, SessionFile::kSequence);
+  const std::string cache_path = SessionPath(session, SessionFile::kSequenceCache);
+  const std::string points_path = SessionPath(session, SessionFile::kFeaturePoints);
   RequireInput(sequence_path, "the tracked sequence", "facecap reconstruct");
   RequireInput(cache_path, "the tracked frames", "facecap reconstruct");
   RequireInput(points_path, "the feature points", "facecap select");
@@ -208,10 +209,13 @@ AnimateResult RunAnimate(const AnimateJob& job) {
   AnimateResult r;
   r.session = session;
   r.options = job.options;
-  r.out_dir = job.out_dir.empty() ? session + "/animate" : job.out_dir;
-  std::vector<std::string> inputs = {
-      session + "/reconstruct", session + "/select", session + "/landmarks",
-      job.trajectories,         job.sequence,        job.cache};
+  r.out_dir = job.out_dir.empty() ? SessionPath(session, SessionFolder::kAnimate) : job.out_dir;
+  std::vector<std::string> inputs = {SessionPath(session, SessionFolder::kReconstruct),
+                                     SessionPath(session, SessionFolder::kSelect),
+                                     SessionPath(session, SessionFolder::kLandmarks),
+                                     job.trajectories,
+                                     job.sequence,
+                                     job.cache};
   const OutputFolderOptions out_options{"animate", job.force, inputs, false,
                                         job.out_dir.empty() ? "" : "--out"};
   {
@@ -358,9 +362,10 @@ AnimateResult RunAnimate(const AnimateJob& job) {
   r.full_bytes = int64_t(r.frames) * r.num_vertices * 12;
   r.compression = double(r.full_bytes) / double(r.trajectory_bytes + r.weights_bytes);
   r.compression_per_frame = double(r.num_vertices) / double(r.num_points);
-  WriteMesh(staging.File("sequence.ply"), animated.FrameMesh(0));
-  WriteSequencePc2(staging.File("sequence.pc2"), animated, r.start_frame);
-  for (const char* name : {"weights.bin", "sequence.ply", "sequence.pc2"}) {
+  WriteMesh(staging.File(FileName(SessionFile::kAnimatedSequence)), animated.FrameMesh(0));
+  WriteSequencePc2(staging.File(FileName(SessionFile::kAnimatedCache)), animated, r.start_frame);
+  for (const char* name : {"weights.bin", FileName(SessionFile::kAnimatedSequence),
+                           FileName(SessionFile::kAnimatedCache)}) {
     r.files.push_back({name, static_cast<int64_t>(fs::file_size(staging.File(name)))});
   }
   r.seconds_write = watch.Seconds();
@@ -405,7 +410,7 @@ AnimateResult RunAnimate(const AnimateJob& job) {
                   {"write", r.seconds_write},       {"total", r.seconds_total}};
   j["files"] = json::array();
   for (const auto& [name, bytes] : r.files) j["files"].push_back({{"name", name}, {"bytes", bytes}});
-  WriteJsonWithTimings(staging.File("animate.json"), j, 1);
+  WriteJsonWithTimings(staging.File(FileName(SessionFile::kAnimateReport)), j, 1);
   staging.Commit();
   return r;
 }

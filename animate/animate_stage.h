@@ -1,5 +1,5 @@
-// The `facecap animate SESSION` stage (issue 8 items 1, 2 and 8): influence weights
-// (animate/influence.h) trained on the session's tracked performance, and every vertex of every
+// The `facecap animate SESSION` stage: influence weights
+// (interpolate/influence.h) trained on the session's tracked performance, and every vertex of every
 // frame reconstructed from feature-point trajectories.
 //
 // Reads (inside SESSION)
@@ -18,7 +18,8 @@
 //                      vertices are sampled, and the result is also measured against it
 //
 // Writes SESSION/animate/ (or --out) as a whole (StagingFolder: a failure leaves it as it was):
-//   weights.bin          the influence weights trained on every tracked frame (WriteInfluenceWeights)
+//   weights.bin          the influence weights trained on every tracked frame
+//                        (WriteInfluenceWeights)
 //   animate.json         options, counts, the fit (below), stored bytes, compression, timings
 //   sequence.ply + .pc2  the reconstructed dense sequence: the tracked topology (its first
 //                        reconstructed frame) and every frame, mm, PC2 start frame and rate of the
@@ -49,7 +50,7 @@
 #include <utility>
 #include <vector>
 
-#include "animate/influence.h"
+#include "interpolate/influence.h"
 
 namespace facecap {
 

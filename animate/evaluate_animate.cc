@@ -14,7 +14,6 @@
 #include <random>
 #include <sstream>
 
-#include "capture/seeded_random.h"
 #include "core/error.h"
 #include "core/files.h"
 #include "core/image.h"
@@ -23,6 +22,8 @@
 #include "core/log.h"
 #include "core/mesh_io.h"
 #include "core/output_folder.h"
+#include "core/seeded_random.h"
+#include "core/session_layout.h"
 #include "select/motion.h"
 #include "select/selection.h"
 
@@ -174,7 +175,7 @@ std::vector<PositionsD> ToDouble(const MeshSequence& s) {
   return out;
 }
 
-// Box-Muller on the portable uniform of capture/seeded_random.h.
+// Box-Muller on the portable uniform of core/seeded_random.h.
 void AddNoise(std::vector<PositionsD>* frames, double sigma, uint32_t seed) {
   if (sigma <= 0) return;
   std::mt19937 random(seed);
@@ -456,7 +457,7 @@ AnimateEvaluation EvaluateAnimate(const std::string& session_in,
   Stopwatch total;
   std::string session = session_in;
   while (session.size() > 1 && session.back() == '/') session.pop_back();
-  const std::string gt = session + "/ground_truth";
+  const std::string gt = SessionPath(session, SessionFolder::kGroundTruth);
   for (const std::string f :
        {"/sequence.ply", "/sequence.pc2", "/heldout/sequence.pc2", "/landmarks.json"}) {
     if (!FileExists(gt + f)) {
@@ -696,7 +697,8 @@ AnimateEvaluation RunAnimateEvaluation(const std::string& session,
                                        const AnimateEvaluationOptions& options,
                                        const std::string& out_dir, bool force) {
   const std::string session_abs = std::filesystem::absolute(session).lexically_normal().string();
-  const std::string out = out_dir.empty() ? session_abs + "/evaluation/animate" : out_dir;
+  const std::string out =
+      out_dir.empty() ? SessionPath(session_abs, SessionFolder::kEvaluateAnimate) : out_dir;
   const std::filesystem::path parent =
       std::filesystem::absolute(out).lexically_normal().parent_path();
   {
@@ -704,18 +706,21 @@ AnimateEvaluation RunAnimateEvaluation(const std::string& session,
     std::filesystem::create_directories(parent, ec);
     if (ec) throw IoError("cannot create " + parent.string() + ": " + ec.message());
   }
-  const OutputFolderOptions out_options{
-      "evaluate-animate",
-      force,
-      {session_abs + "/reconstruct", session_abs + "/select", session_abs + "/landmarks",
-       session_abs + "/ground_truth", session_abs + "/session.yaml"},
-      false,
-      out_dir.empty() ? "" : "--out"};
+  const OutputFolderOptions out_options{"evaluate-animate",
+                                        force,
+                                        {SessionPath(session_abs, SessionFolder::kReconstruct),
+                                         SessionPath(session_abs, SessionFolder::kSelect),
+                                         SessionPath(session_abs, SessionFolder::kLandmarks),
+                                         SessionPath(session_abs, SessionFolder::kGroundTruth),
+                                         SessionPath(session_abs, SessionFile::kSessionYaml)},
+                                        false,
+                                        out_dir.empty() ? "" : "--out"};
   CheckOutputFolder(out, out_options);  // before the work
   AnimateEvaluation e = EvaluateAnimate(session, options);
   StagingFolder staging(out, out_options);
-  WriteJsonWithTimings(staging.File("evaluation.json"), EvaluationJson(e), 1);
-  WritePng(staging.File("error_vs_n.png"), Plot(e));
+  WriteJsonWithTimings(staging.File(FileName(SessionFile::kEvaluateAnimateReport)),
+                       EvaluationJson(e), 1);
+  WritePng(staging.File(FileName(SessionFile::kErrorVsPointsPicture)), Plot(e));
   staging.Commit();
   return e;
 }
@@ -757,7 +762,7 @@ std::string AnimateEvaluation::ToText() const {
         r.rbf.eyes.rms_mm, r.compression_trained, r.trained_rom.face.rms_mm, r.rbf_rom.face.rms_mm);
     out << line;
   }
-  out << "\ngoals (issue 8)\n";
+  out << "\ngoals\n";
   for (const auto& g : goals) {
     std::snprintf(line, sizeof line, "  %-62s %8.3f %-2s (goal <= %.2f)  %s\n", g.name.c_str(),
                   g.value, g.detail.c_str(), g.limit, g.pass ? "pass" : "FAIL");

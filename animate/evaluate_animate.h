@@ -1,8 +1,9 @@
 // `facecap evaluate animate SESSION`: how well each feature-point selection strategy carries the
-// dense motion of a synthetic session, trained (animate/influence.h) and training-free
-// (animate/rbf.h), against the ground truth. DESIGN.md "Evaluating selections honestly" is why it
-// is built this way: a second performance, measurement noise on the training data, the error near
-// the mouth and eyes apart from the rest, and the training-free reconstruction beside the trained.
+// dense motion of a synthetic session, trained (interpolate/influence.h) and training-free
+// (interpolate/rbf.h), against the ground truth. DESIGN.md "Evaluating selections honestly" is why
+// it is built this way: a second performance, measurement noise on the training data, the error
+// near the mouth and eyes apart from the rest, and the training-free reconstruction beside the
+// trained.
 //
 // Reads (ground truth only: the evaluation measures animate, not reconstruction)
 //   SESSION/ground_truth/sequence.ply + sequence.pc2   the range-of-motion performance (mm)
@@ -17,15 +18,16 @@
 //              frames (the extra column): the true feature-point trajectories of those frames
 //              (noise-free) are the input, every vertex of every frame the reference
 //   strategies paper-area, paper-motion (select/, the paper's method with area or motion quotas),
-//              rom-greedy (animate/greedy_placement.h: facecap's layout for the training-free
+//              rom-greedy (interpolate/greedy_placement.h: facecap's layout for the training-free
 //              interpolant, greedy on its residual over the training frames), fps, random
-//              (select/'s baselines), deim (animate/sensor_placement.h); all keep the
+//              (select/'s baselines), deim (interpolate/sensor_placement.h); all keep the
 //              characteristic points; N = percents of the vertex count, including them
-//   training-free  animate/rbf.h (biharmonic by default) from the same points; its neutral is the
-//              true frame 0 (sequence.ply: a neutral scan, no training frames)
+//   training-free  interpolate/rbf.h (biharmonic by default) from the same points; its neutral
+//              is the true frame 0 (sequence.ply: a neutral scan, no training frames)
 //   geodesics  the k nearest points of the trained weights and the training-free interpolant follow
 //              the edges of the neutral without those across the closed mouth and eyes
-//              (animate/geodesic_cut.h, from the landmarks) when `cut` asks for it (off by default)
+//              (interpolate/geodesic_cut.h, from the landmarks) when `cut` asks for it (off
+//              by default)
 //   regions    mouth: vertices within mouth_radius_mm (Euclidean, neutral) of either cheilion;
 //              eyes: within eye_radius_mm of any endo- or exocanthion
 //   errors     per vertex and frame, the distance to the truth (mm): RMS, 95th percentile, max;
@@ -40,11 +42,11 @@
 #include <string>
 #include <vector>
 
-#include "animate/geodesic_cut.h"
-#include "animate/greedy_placement.h"
-#include "animate/influence.h"
-#include "animate/rbf.h"
-#include "animate/sensor_placement.h"
+#include "interpolate/geodesic_cut.h"
+#include "interpolate/greedy_placement.h"
+#include "interpolate/influence.h"
+#include "interpolate/rbf.h"
+#include "interpolate/sensor_placement.h"
 #include "select/range_of_motion.h"
 #include "select/sequence_analysis.h"
 
@@ -70,11 +72,11 @@ struct AnimateEvaluationOptions {
   AnimateOptions animate;
   RbfOptions rbf;
   // Geodesics (the weights' k nearest points, the training-free interpolant) without the edges
-  // across the closed mouth and eyes (animate/geodesic_cut.h). Off by default: on the default
+  // across the closed mouth and eyes (interpolate/geodesic_cut.h). Off by default: on the default
   // session's left-out range-of-motion frames at 2 % (docs/animate.md) the cut made fps 0.054 ->
   // 0.059 mm trained and 0.120 -> 0.174 mm training-free: the synthetic face's mouth and eyes are
   // spanned by a sheet that the truth stretches as a membrane between the lips (and lids), and
-  // the cut runs through it. The lips' skin itself gains (tests/animate/geodesic_cut_test.cc).
+  // the cut runs through it. The lips' skin itself gains (tests/interpolate/geodesic_cut_test.cc).
   GeodesicCutOptions cut{false, false};
   DeimOptions deim;
   GreedyPlacementOptions greedy;  // rom-greedy; its interpolant is `rbf` on the evaluation's graph

@@ -13,7 +13,6 @@
 #include <set>
 #include <sstream>
 
-#include "animate/influence.h"
 #include "core/error.h"
 #include "core/files.h"
 #include "core/geometry.h"
@@ -22,7 +21,9 @@
 #include "core/mesh_io.h"
 #include "core/output_folder.h"
 #include "core/rigid.h"
+#include "core/session_layout.h"
 #include "core/smooth.h"
+#include "interpolate/influence.h"
 #include "landmarks/mesh_landmarks.h"
 #include "reconstruct/register.h"
 
@@ -707,13 +708,15 @@ RetargetResult RunRetarget(const RetargetJob& job) {
   if (job.target.empty()) throw InvalidInput("retarget: no target mesh (--target)");
   const std::string session = job.source;
   const bool default_sequence = job.sequence.empty();
-  const std::string sequence_path = Default(job.sequence, session + "/reconstruct/sequence.ply");
+  const std::string sequence_path =
+      Default(job.sequence, SessionPath(session, SessionFile::kSequence));
   const std::string cache_path =
-      default_sequence ? Default(job.cache, session + "/reconstruct/sequence.pc2") : job.cache;
+      default_sequence ? Default(job.cache, SessionPath(session, SessionFile::kSequenceCache))
+                       : job.cache;
   const std::string landmarks_path =
-      Default(job.source_landmarks, session + "/landmarks/landmarks.json");
+      Default(job.source_landmarks, SessionPath(session, SessionFile::kLandmarks));
   const std::string points_path =
-      Default(job.feature_points, session + "/select/feature_points.json");
+      Default(job.feature_points, SessionPath(session, SessionFile::kFeaturePoints));
   auto need = [&](const std::string& path, const std::string& what, const std::string& how) {
     if (!fs::exists(path)) {
       throw IoError("retarget: the source has no " + what + " (" + path + "): " + how);
@@ -784,8 +787,8 @@ RetargetResult RunRetarget(const RetargetJob& job) {
                                                : static_cast<double>(source.sequence.sample_rate());
 
   StagingFolder out(job.out_dir, out_options);
-  WriteMesh(out.File("target.ply"), result.sequence.FrameMesh(0));
-  WriteSequencePc2(out.File("target.pc2"), result.sequence);
+  WriteMesh(out.File(FileName(SessionFile::kTargetMesh)), result.sequence.FrameMesh(0));
+  WriteSequencePc2(out.File(FileName(SessionFile::kTargetCache)), result.sequence);
   const GlbStats glb = WriteGlb(out.File("target.glb"), result.sequence, mm_per_unit, fps, job.glb);
   {
     nlohmann::json doc;
@@ -809,7 +812,7 @@ RetargetResult RunRetarget(const RetargetJob& job) {
       if (!e.name.empty()) p["name"] = e.name;
       doc["points"].push_back(p);
     }
-    WriteTextAtomically(out.File("feature_points.json"), doc.dump(1) + "\n");
+    WriteTextAtomically(out.File(FileName(SessionFile::kFeaturePoints)), doc.dump(1) + "\n");
   }
   {
     nlohmann::json j;
@@ -912,7 +915,7 @@ RetargetResult RunRetarget(const RetargetJob& job) {
                     {"transfer", result.seconds_transfer},
                     {"dense", result.seconds_dense},
                     {"total", result.seconds_total}};
-    WriteJsonWithTimings(out.File("retarget.json"), j, 1);
+    WriteJsonWithTimings(out.File(FileName(SessionFile::kRetargetReport)), j, 1);
   }
   out.Commit();
   return result;

@@ -1,4 +1,4 @@
-// Retargeting (issue 8 item 4, the paper's second purpose of the feature points): the recorded
+// Retargeting (the paper's second purpose of the feature points): the recorded
 // mimicry of one face carried over to another face with other proportions and another topology,
 // through the anthropometric landmarks (`facecap retarget`).
 //
@@ -29,7 +29,7 @@
 //   4. Head motion restored: the source's rotation conjugated by the landmark rotation, its
 //      translation rotated and scaled by the face size.
 //   5. Dense motion of the target from its feature points: RBF interpolation on the target's own
-//      geometry (animate/rbf.h; the target has no training frames).
+//      geometry (interpolate/rbf.h; the target has no training frames).
 // Units: the source in its own units, the target in its own; ratios are target units per source
 // unit, so the output is in the target's units (mm_per_unit of the target's landmarks file, else
 // the source's).
@@ -39,13 +39,13 @@
 #include <string>
 #include <vector>
 
-#include "animate/feature_points_file.h"
-#include "animate/geodesic_cut.h"
-#include "animate/gltf_export.h"
-#include "animate/rbf.h"
 #include "core/landmarks_file.h"
 #include "core/mesh.h"
 #include "core/sequence.h"
+#include "export/gltf_export.h"
+#include "interpolate/geodesic_cut.h"
+#include "interpolate/rbf.h"
+#include "select/feature_points_file.h"
 
 namespace facecap {
 
@@ -90,7 +90,7 @@ struct RetargetOptions {
   // that part of the face): dropped, and counted in the figures.
   double max_projection = 0.5;
   // The target's dense motion from its feature points, on the target's edges cut along the lip
-  // and lid lines (animate/geodesic_cut.h) when `cut` is on and the target's landmarks allow it
+  // and lid lines (interpolate/geodesic_cut.h) when `cut` is on and the target's landmarks allow it
   // (cheilia and labiale superius / inferius for the mouth, endo- and exocanthia for the eyes;
   // otherwise uncut, said in the figures). Measured on the test target: eye closure kept 52 % of
   // the ratio-scaled source motion without the cut, see docs/retarget.md.
@@ -127,7 +127,7 @@ struct RetargetRatio {
 };
 
 // A distance between two target landmarks and the source vertices that correspond to them,
-// through the performance: the goal of issue 8 item 7 (mouth opening, eye closure).
+// through the performance: the goal for the mouth opening and the eye closure.
 struct RetargetMeasure {
   std::string name;                      // "mouth_opening", "eye_closure_left", ...
   std::string first, second;             // target landmark names

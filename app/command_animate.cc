@@ -1,14 +1,14 @@
 // `facecap animate SESSION`: influence weights trained on the session's tracked take and the
 // dense sequence from feature-point trajectories (animate/animate_stage.h).
 #include <cstdio>
-
 #include <filesystem>
 
 #include "animate/animate_stage.h"
 #include "app/cli_common.h"
 #include "app/commands.h"
-#include "app/run_config.h"
-#include "app/stage_options.h"
+#include "core/session_layout.h"
+#include "pipeline/run_config.h"
+#include "pipeline/stage_options.h"
 
 namespace facecap {
 
@@ -54,8 +54,8 @@ int RunAnimateCommand(int argc, char** argv) {
       job.session, job.out_dir.empty() ? SessionAccess::kWrite : SessionAccess::kRead, "animate");
   // session.yaml's animate: section when the session has a config (its stage sections checked
   // as facecap run checks them; animate needs none of the capture blocks), then the flags.
-  if (std::filesystem::is_regular_file(job.session + "/session.yaml")) {
-    job.options = LoadRunConfig(job.session + "/session.yaml").animate;
+  if (std::filesystem::is_regular_file(SessionPath(job.session, SessionFile::kSessionYaml))) {
+    job.options = LoadRunConfig(SessionPath(job.session, SessionFile::kSessionYaml)).animate;
   }
   flags.Apply(&job.options);
   const AnimateResult result = RunAnimate(job);

@@ -5,9 +5,9 @@
 
 #include "app/cli_common.h"
 #include "app/commands.h"
-#include "app/pipeline_stages.h"
-#include "app/stage_options.h"
 #include "capture/capture_stage.h"
+#include "pipeline/pipeline_stages.h"
+#include "pipeline/stage_options.h"
 
 namespace facecap {
 

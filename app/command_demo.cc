@@ -9,7 +9,8 @@
 
 #include "app/cli_common.h"
 #include "app/commands.h"
-#include "capture/synth_session.h"
+#include "core/session_layout.h"
+#include "synth/synth_session.h"
 
 namespace facecap {
 
@@ -32,7 +33,7 @@ int RunDemoCommand(int argc, char** argv) {
   ApplyLogFlags(quiet, verbose);
 
   const std::string session = out_dir + "/session";
-  if (fresh || !std::filesystem::exists(session + "/session.yaml")) {
+  if (fresh || !std::filesystem::exists(SessionPath(session, SessionFile::kSessionYaml))) {
     // The shipped default config holds the defaults of SynthOptions: a binary moved away from
     // the source tree renders the same session without it.
     const bool shipped = !app.get_option("--config")->count();

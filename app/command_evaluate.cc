@@ -7,8 +7,9 @@
 #include "animate/evaluate_animate.h"
 #include "app/cli_common.h"
 #include "app/commands.h"
-#include "app/pipeline_stages.h"
-#include "app/stage_options.h"
+#include "core/session_layout.h"
+#include "pipeline/pipeline_stages.h"
+#include "pipeline/stage_options.h"
 #include "reconstruct/evaluate_reconstruct.h"
 
 namespace facecap {
@@ -119,7 +120,9 @@ int RunEvaluateCommand(int argc, char** argv) {
     flags.Apply(&options);
     const ReconstructEvaluation result = RunReconstructEvaluation(session, options, out_dir, force);
     std::printf("%s", result.ToText().c_str());
-    std::string written = out_dir.empty() ? result.session + "/evaluation/reconstruct" : out_dir;
+    std::string written = out_dir.empty()
+                              ? SessionPath(result.session, SessionFolder::kEvaluateReconstruct)
+                              : out_dir;
     while (written.size() > 1 && written.back() == '/') written.pop_back();
     std::printf("wrote %s/ (evaluation.json, geometry_error.png, vertex_errors.json)\n",
                 written.c_str());
@@ -135,8 +138,9 @@ int RunEvaluateCommand(int argc, char** argv) {
         RunAnimateEvaluation(animate_session, animate_options, animate_out, animate_force);
     std::printf("%s", result.ToText().c_str());
     std::printf("wrote %s/ (evaluation.json, error_vs_n.png)\n",
-                animate_out.empty() ? (result.session + "/evaluation/animate").c_str()
-                                    : animate_out.c_str());
+                animate_out.empty()
+                    ? (SessionPath(result.session, SessionFolder::kEvaluateAnimate)).c_str()
+                    : animate_out.c_str());
   }
   return 0;
 }

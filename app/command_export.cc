@@ -1,8 +1,8 @@
 #include <cstdio>
 
-#include "animate/export_stage.h"
 #include "app/cli_common.h"
 #include "app/commands.h"
+#include "export/export_stage.h"
 
 namespace facecap {
 

@@ -1,6 +1,6 @@
-// `facecap run SESSION`: the whole chain on one session folder, resumable (app/pipeline.h,
-// app/pipeline_stages.h), and `facecap config`: the stage sections of a session config
-// (app/run_config.h).
+// `facecap run SESSION`: the whole chain on one session folder, resumable (pipeline/pipeline.h,
+// pipeline/pipeline_stages.h), and `facecap config`: the stage sections of a session config
+// (pipeline/run_config.h).
 #include <unistd.h>
 
 #include <cstdio>
@@ -9,9 +9,10 @@
 
 #include "app/cli_common.h"
 #include "app/commands.h"
-#include "app/pipeline_stages.h"
-#include "app/run_config.h"
 #include "core/error.h"
+#include "core/session_layout.h"
+#include "pipeline/pipeline_stages.h"
+#include "pipeline/run_config.h"
 
 namespace facecap {
 
@@ -38,9 +39,12 @@ int RunRunCommand(int argc, char** argv) {
   const SessionLock lock(SessionFolderArg(session), SessionAccess::kWrite, "run");
   const RunSession run = OpenRunSession(session);
   // Every stage reads SESSION/session.yaml (landmarks and evaluate take the folder).
-  if (std::filesystem::path(run.config_path).filename() != "session.yaml") {
-    throw InvalidInput(run.config_path + ": facecap run works on a session folder, whose config "
-                       "is its session.yaml: copy this file to " + run.folder + "/session.yaml");
+  if (std::filesystem::path(run.config_path).filename() !=
+      RelativePath(SessionFile::kSessionYaml)) {
+    throw InvalidInput(run.config_path +
+                       ": facecap run works on a session folder, whose config "
+                       "is its session.yaml: copy this file to " +
+                       SessionPath(run.folder, SessionFile::kSessionYaml));
   }
   const std::vector<PipelineStage> stages = FacecapStages();
   SetLogFile(run.folder + "/run.log");

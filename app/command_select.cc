@@ -1,15 +1,16 @@
 // `facecap select SESSION` (the selection stage on a session, options from session.yaml's
 // select: section) and `facecap select --sequence ... --points N --out DIR` (on meshes one
-// already has) (select/select_stage.h, app/stage_options.h).
+// already has) (select/select_stage.h, pipeline/stage_options.h).
 #include <cstdio>
 #include <filesystem>
 #include <optional>
 
 #include "app/cli_common.h"
 #include "app/commands.h"
-#include "app/pipeline_stages.h"
-#include "app/stage_options.h"
 #include "core/error.h"
+#include "core/session_layout.h"
+#include "pipeline/pipeline_stages.h"
+#include "pipeline/stage_options.h"
 #include "select/select_stage.h"
 
 namespace facecap {
@@ -111,13 +112,13 @@ int RunSelectCommand(int argc, char** argv) {
     const RunSession run = OpenRunSession(session);
     options = run.config.select;
     flags.Apply(&options);
-    for (const char* input : {"reconstruct/sequence.ply", "reconstruct/sequence.pc2",
-                              "landmarks/landmarks.json"}) {
-      const std::string path = run.folder + "/" + input;
+    for (const SessionFile input :
+         {SessionFile::kSequence, SessionFile::kSequenceCache, SessionFile::kLandmarks}) {
+      const std::string path = SessionPath(run.folder, input);
       if (!std::filesystem::is_regular_file(path)) {
         throw IoError(path + " is missing (" +
-                      (std::string(input).rfind("reconstruct", 0) == 0 ? "facecap reconstruct"
-                                                                       : "facecap landmarks") +
+                      (FolderOf(input) == SessionFolder::kReconstruct ? "facecap reconstruct"
+                                                                      : "facecap landmarks") +
                       " writes it)");
       }
     }

@@ -1,11 +1,11 @@
-// `facecap synth`: a synthetic capture session with exact ground truth (capture/synth_session.h).
+// `facecap synth`: a synthetic capture session with exact ground truth (synth/synth_session.h).
 #include <cstdio>
 #include <string>
 
 #include "app/cli_common.h"
 #include "app/commands.h"
-#include "capture/synth_session.h"
 #include "core/error.h"
+#include "synth/synth_session.h"
 
 namespace facecap {
 

@@ -21,14 +21,14 @@ if(TARGET facecap_test_support)
     facecap_select facecap_test_support facecap_core facecap_warnings)
 endif()
 
-# `facecap synth` on the default session (issue 4: <= 60 s on 2 cores).
+# `facecap synth` on the default session (goal: <= 60 s on 2 cores).
 add_executable(synth_benchmark synth_benchmark.cc)
 target_compile_definitions(synth_benchmark PRIVATE FACECAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-target_link_libraries(synth_benchmark PRIVATE facecap_capture facecap_core facecap_warnings)
+target_link_libraries(synth_benchmark PRIVATE facecap_capture facecap_synth facecap_core facecap_warnings)
 
-# `facecap reconstruct` and its evaluation on the default session (issue 5's goals):
+# `facecap reconstruct` and its evaluation on the default session (against its goals):
 #   benchmarks/reconstruct_benchmark [--session DIR] [--runs R] [--frames F]
 add_executable(reconstruct_benchmark reconstruct_benchmark.cc)
 target_compile_definitions(reconstruct_benchmark PRIVATE FACECAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(reconstruct_benchmark PRIVATE
-  facecap_reconstruct facecap_capture facecap_core facecap_warnings)
+  facecap_reconstruct facecap_capture facecap_synth facecap_core facecap_warnings)

@@ -1,5 +1,5 @@
 #!/bin/bash
-# The degradation benchmark of issue 17: how reconstruction, tracking and the inner eye corners
+# The degradation benchmark: how reconstruction, tracking and the inner eye corners
 # hold up as the footage moves away from facecap's speckled, soft-lit default, one condition at a
 # time and combined. For each condition it renders a session with `facecap synth` (the same face,
 # rig and performance; only the named condition changes), runs capture, reconstruct and

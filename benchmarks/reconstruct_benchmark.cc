@@ -1,4 +1,4 @@
-// Times `facecap reconstruct` and prints `facecap evaluate reconstruct`'s figures (issue 5's
+// Times `facecap reconstruct` and prints `facecap evaluate reconstruct`'s figures (against
 // goals: geometry RMS <= 0.5 mm, drift <= 0.5 mm RMS after 60 frames, <= 1 s per frame after the
 // reference on 2 cores).
 //
@@ -34,7 +34,6 @@
 #include "capture/capture_stage.h"
 #include "capture/session.h"
 #include "capture/sync.h"
-#include "capture/synth_session.h"
 #include "capture/video.h"
 #include "core/error.h"
 #include "core/log.h"
@@ -43,6 +42,7 @@
 #include "reconstruct/evaluate_reconstruct.h"
 #include "reconstruct/reconstruct_stage.h"
 #include "reconstruct/tracking.h"
+#include "synth/synth_session.h"
 
 namespace {
 

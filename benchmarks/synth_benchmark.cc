@@ -1,7 +1,7 @@
 // Times `facecap synth` on the default session (configs/synth/default.yaml: 4 cameras, 640x480,
 // 60 performance frames + 8 lead-in, 50 + 8 calibration frames, a 48 601-vertex face) and,
 // separately, the two costs per image that make it up: rendering and FFV1 encoding.
-// The goal (issue 4): the default session in <= 60 s on 2 cores.
+// The goal: the default session in <= 60 s on 2 cores.
 //
 //   benchmarks/synth_benchmark [--runs R] [--config PATH] [--hd]
 //
@@ -18,14 +18,15 @@
 #include <vector>
 
 #include "benchmarks/measure.h"
-#include "capture/appearance.h"
-#include "capture/canonical_face.h"
 #include "capture/charuco_board.h"
 #include "capture/rig_renderer.h"
-#include "capture/synth_session.h"
 #include "capture/video.h"
 #include "core/geometry.h"
 #include "core/log.h"
+#include "synth/appearance.h"
+#include "synth/calibration_trajectory.h"
+#include "synth/canonical_face.h"
+#include "synth/synth_session.h"
 
 int main(int argc, char** argv) {
   using namespace facecap;

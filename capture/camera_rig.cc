@@ -15,9 +15,9 @@
 #include <set>
 #include <sstream>
 
-#include "capture/seeded_random.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "core/seeded_random.h"
 #include "core/yaml_config.h"
 
 namespace facecap {

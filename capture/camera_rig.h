@@ -2,7 +2,7 @@
 // rig of such cameras, its file format (rig.yaml, OpenCV FileStorage YAML) and the synthetic
 // capture rig's arc of cameras in front of the face.
 //
-// Frames and units: the world frame is the face frame of capture/canonical_face.h (millimetres,
+// Frames and units: the world frame is the face frame of synth/canonical_face.h (millimetres,
 // +x the face's left, +y up, +z out of the face towards the cameras). A camera's frame follows
 // OpenCV: x to the image's right, y down, z forward along the optical axis, millimetres.
 // Pixel coordinates follow OpenCV too: x right, y down, the centre of pixel (i, j) at (i, j), so

@@ -15,6 +15,7 @@
 #include "core/image.h"
 #include "core/log.h"
 #include "core/output_folder.h"
+#include "core/session_layout.h"
 
 namespace facecap {
 
@@ -186,7 +187,7 @@ CaptureResult RunCaptureStage(const std::string& session_or_yaml, const CaptureO
   options.Check();
   CaptureResult r;
   r.session = LoadSessionConfig(session_or_yaml);
-  const std::string out_folder = (fs::path(r.session.folder) / "capture").string();
+  const std::string out_folder = SessionPath(r.session.folder, SessionFolder::kCapture);
   const OutputFolderOptions out_options{"capture", false, {}, false, ""};
   CheckOutputFolder(out_folder, out_options);
   r.videos = ValidateSessionVideos(r.session);
@@ -244,14 +245,14 @@ CaptureResult RunCaptureStage(const std::string& session_or_yaml, const CaptureO
 
   // Publish: everything into a temporary folder, renamed over SESSION/capture when complete.
   StagingFolder out(out_folder, out_options);
-  WriteRigYaml(out.File("rig.yaml"), r.rig);
-  WriteSyncJson(out.File("sync.json"), r.sync);
+  WriteRigYaml(out.File(FileName(SessionFile::kRig)), r.rig);
+  WriteSyncJson(out.File(FileName(SessionFile::kSync)), r.sync);
   if (calibration) {
     nlohmann::json j = ReportJson(calibration->report);
     j["world_frame"] = "camera 0";
     j["calibration_stride"] = options.calibration_stride;
-    WriteJsonFile(out.File("calibration.json"), j);
-    WritePng(out.File("calibration.png"),
+    WriteJsonFile(out.File(FileName(SessionFile::kCalibration)), j);
+    WritePng(out.File(FileName(SessionFile::kCalibrationPicture)),
              CalibrationPicture(views, detections, *calibration, *board));
   }
   out.Commit();

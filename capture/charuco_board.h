@@ -1,7 +1,7 @@
-// The synthetic rig's calibration target: an OpenCV ChArUco board (a chessboard whose white
-// squares hold ArUco markers), printed on a white sheet, and a deterministic trajectory that
-// moves it through the capture volume, so that the cameras record calibration footage that is
-// calibrated from video as a user would.
+// The calibration target: an OpenCV ChArUco board (a chessboard whose white squares hold ArUco
+// markers), printed on a white sheet: its geometry (what capture/calibration.h detects and
+// calibrates against), the printed sheet as an image, and the sheet as a textured quad for
+// capture/rig_renderer.h. Where the synthetic rig moves it is synth/calibration_trajectory.h.
 //
 // Board frame (OpenCV's, millimetres): origin at the outer top-left corner of the squares as the
 // board is drawn, x along the rows of squares (to the right in the drawing), y down the drawing,
@@ -75,33 +75,5 @@ class CharucoBoard {
   Texture texture_;
   std::vector<Eigen::Vector3d> corners_in_board_;
 };
-
-// Where the board goes: a smooth, deterministic path of poses through the capture volume in
-// front of the arc rig (capture/camera_rig.h), facing the cameras and tilting, as a person waves
-// a board in front of a rig.
-struct CalibrationTrajectoryOptions {
-  // Number of poses (one per calibration video frame), 1 to 10 000.
-  int pose_count = 50;
-  // Middle of the volume the board's centre moves through (world frame, mm) and the half-extent
-  // of that box: z from -130 to +70, so that the board's centre stays 400 to 650 mm from the
-  // cameras of the default arc rig (500 mm from the face centre at y = -30).
-  Eigen::Vector3d volume_center = Eigen::Vector3d(0.0, -30.0, -30.0);
-  Eigen::Vector3d volume_half_extent = Eigen::Vector3d(75.0, 60.0, 100.0);
-  // Tilts of the board away from facing +z (the cameras), about the world's x axis (pitch) and
-  // y axis (yaw), reach up to these angles; roll (about the board's normal) up to max_roll.
-  double max_pitch_degrees = 35.0;
-  double max_yaw_degrees = 35.0;
-  double max_roll_degrees = 15.0;
-
-  // Throws InvalidInput naming the field and the bad value.
-  void Check() const;
-};
-
-// world_from_board for every pose: the board's centre (CharucoBoard::CenterInBoard) follows a
-// Lissajous path over the volume (different frequencies along x, y and z, so the whole box is
-// visited), the tilts follow slower sinusoids of other frequencies. Throws InvalidInput for
-// invalid options.
-std::vector<RigidTransform> MakeCalibrationTrajectory(
-    const CharucoBoard& board, const CalibrationTrajectoryOptions& options = {});
 
 }  // namespace facecap

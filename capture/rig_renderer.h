@@ -21,8 +21,8 @@
 #include <memory>
 #include <vector>
 
-#include "capture/appearance.h"
 #include "capture/camera_rig.h"
+#include "capture/shading.h"
 #include "core/image.h"
 #include "core/mesh.h"
 

@@ -5,6 +5,7 @@
 
 #include "capture/video.h"
 #include "core/error.h"
+#include "core/session_layout.h"
 #include "core/yaml_config.h"
 
 namespace facecap {
@@ -26,7 +27,7 @@ std::string ToString(SyncMethod method) {
 SessionConfig LoadSessionConfig(const std::string& session_or_yaml) {
   std::error_code ec;
   fs::path yaml = fs::absolute(session_or_yaml).lexically_normal();
-  if (fs::is_directory(yaml, ec)) yaml /= "session.yaml";
+  if (fs::is_directory(yaml, ec)) yaml /= RelativePath(SessionFile::kSessionYaml);
   if (!fs::is_regular_file(yaml, ec)) {
     throw IoError("session config " + yaml.string() + " does not exist");
   }
@@ -40,7 +41,7 @@ SessionConfig LoadSessionConfig(const std::string& session_or_yaml) {
   };
   if (root.IsNull()) throw InvalidInput(s.path + ": the session config is empty");
   // The stage sections (capture:, reconstruct:, ...) are the stages' options, read and checked by
-  // `facecap run` (app/run_config.h).
+  // `facecap run` (pipeline/run_config.h).
   c.CheckKeys(root, "", {"session", "cameras", "calibration", "sync", "frames", "ground_truth",
                          "capture", "reconstruct", "landmarks", "select", "evaluate", "animate",
                          "evaluate_animate", "export", "retarget"});

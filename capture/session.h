@@ -21,8 +21,8 @@
 //   ground_truth: ground_truth        optional: a folder with the synthetic rig's truth
 //
 // The stages' own sections (capture:, reconstruct:, landmarks:, select:, evaluate:, animate:,
-// evaluate_animate:, export:) are accepted here and read by `facecap run` (app/run_config.h); any
-// other top-level key is refused with its line.
+// evaluate_animate:, export:) are accepted here and read by `facecap run` (pipeline/run_config.h);
+// any other top-level key is refused with its line.
 #pragma once
 
 #include <optional>

@@ -18,6 +18,7 @@ add_library(facecap_core
   render.cc
   rigid.cc
   sequence.cc
+  session_layout.cc
   session_lock.cc
   stats.cc
   synthetic_surfaces.cc

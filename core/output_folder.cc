@@ -20,6 +20,7 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "core/log.h"
+#include "core/session_layout.h"
 
 namespace facecap {
 namespace fs = std::filesystem;
@@ -408,7 +409,8 @@ bool CheckOutputFolder(const std::string& path_in, const OutputFolderOptions& op
       throw InvalidInput(flag + path + " exists and is not a folder; choose another output");
     }
     std::error_code ec;
-    if (!options.is_session && fs::exists(fs::symlink_status(p / "session.yaml", ec))) {
+    if (!options.is_session &&
+        fs::exists(fs::symlink_status(p / RelativePath(SessionFile::kSessionYaml), ec))) {
       throw InvalidInput(flag + path + " is a session folder (it holds session.yaml); facecap " +
                          cmd + " does not write into a session itself: choose another output");
     }

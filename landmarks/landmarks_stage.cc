@@ -22,6 +22,7 @@
 #include "core/mesh_io.h"
 #include "core/output_folder.h"
 #include "core/sequence.h"
+#include "core/session_layout.h"
 #include "reconstruct/register.h"
 
 namespace facecap {
@@ -130,19 +131,18 @@ LandmarksStageResult RunLandmarksStage(const std::string& session_dir,
   LandmarksStageResult r;
   const SessionConfig session = LoadSessionConfig(session_dir);
   r.session = session.folder;
-  const fs::path folder(session.folder);
   const OutputFolderOptions out_options{"landmarks", false, {}, false, ""};
-  CheckOutputFolder((folder / "landmarks").string(), out_options);
+  CheckOutputFolder(SessionPath(session.folder, SessionFolder::kLandmarks), out_options);
   const CameraRig rig =
-      ReadRigYaml(RequireFile(folder / "capture" / "rig.yaml", "facecap capture"));
+      ReadRigYaml(RequireFile(SessionPath(session.folder, SessionFile::kRig), "facecap capture"));
   const SessionSync sync =
-      ReadSyncJson(RequireFile(folder / "capture" / "sync.json", "facecap capture"));
+      ReadSyncJson(RequireFile(SessionPath(session.folder, SessionFile::kSync), "facecap capture"));
   const std::string ply =
-      RequireFile(folder / "reconstruct" / "sequence.ply", "facecap reconstruct");
+      RequireFile(SessionPath(session.folder, SessionFile::kSequence), "facecap reconstruct");
   const std::string pc2 =
-      RequireFile(folder / "reconstruct" / "sequence.pc2", "facecap reconstruct");
+      RequireFile(SessionPath(session.folder, SessionFile::kSequenceCache), "facecap reconstruct");
   int first_frame = 0;
-  const fs::path reconstruct_json = folder / "reconstruct" / "reconstruct.json";
+  const fs::path reconstruct_json = SessionPath(session.folder, SessionFile::kReconstructReport);
   if (fs::exists(reconstruct_json)) {
     std::ifstream in(reconstruct_json);
     nlohmann::json j;
@@ -400,12 +400,12 @@ LandmarksStageResult RunLandmarksStage(const std::string& session_dir,
   }
   report["landmarks"] = list;
   report["warnings"] = r.warnings;
-  StagingFolder out((folder / "landmarks").string(), out_options);
-  WriteLandmarks(out.File("landmarks.json"), set);
-  if (picture.width > 0) WritePng(out.File("landmarks.png"), picture);
-  WriteTextAtomically(out.File("report.json"), report.dump(2) + "\n");
+  StagingFolder out(SessionPath(session.folder, SessionFolder::kLandmarks), out_options);
+  WriteLandmarks(out.File(FileName(SessionFile::kLandmarks)), set);
+  if (picture.width > 0) WritePng(out.File(FileName(SessionFile::kLandmarksPicture)), picture);
+  WriteTextAtomically(out.File(FileName(SessionFile::kLandmarksReport)), report.dump(2) + "\n");
   out.Commit();
-  r.out_dir = (folder / "landmarks").string();
+  r.out_dir = SessionPath(session.folder, SessionFolder::kLandmarks);
   r.seconds = watch.Seconds();
   return r;
 }

@@ -30,13 +30,13 @@
 // 37.33 mm against the true 37.32 mm; exocanthion 2.4 / 1.0, pronasale 3.3, cheilion 0.4 / 2.1
 // mm (the lips and lids, added later, on the test session: labiale 1.8 / 2.7 mm, palpebrale
 // 0.9-2.1 mm; on the default session both labiale are left out, their frames disagreeing by more
-// than 1.5 mm as the lips move); the same with MJPG video and seed 7: 0.32 / 0.17 mm (width 37.68 mm, true 37.30 mm). The
-// test session (3 cameras, 20 k vertices, 6 frames of a jaw drop;
+// than 1.5 mm as the lips move); the same with MJPG video and seed 7: 0.32 / 0.17 mm (width 37.68
+// mm, true 37.30 mm). The test session (3 cameras, 20 k vertices, 6 frames of a jaw drop;
 // tests/landmarks/landmarks_stage_test.cc) 0.48 / 0.78 mm, width 38.5 mm against 37.3. In the
 // default session both corners come out 0.5-0.9 mm too high (+y): where dlib's model puts the
 // corner against MediaPipe's vertex, a bias that more frames do not remove. It is larger on the
 // HD session (configs/synth/hd.yaml: 8 cameras at 1280x1024 in two rows, 200 k vertices; 6
-// frames, 75 s): 1.24 / 1.38 mm, +1.1 / +1.2 mm in y, above issue 6's goal of 1.0 mm (with
+// frames, 75 s): 1.24 / 1.38 mm, +1.1 / +1.2 mm in y, above the goal of 1.0 mm (with
 // --max-residual-px 6: 1.24 / 1.25 mm); the mesh-only corners there: 0.54 / 0.93 mm. On real
 // reconstructions (facecap capture + reconstruct, true rig given) see docs/landmarks.md: dlib's
 // inner corners sit 1.5-4.5 px above the true ones in every view, a bias no view selection

@@ -51,7 +51,7 @@
 //
 // Frames and units: the input mesh's own (any rotation, translation, scale); the face frame
 // found is reported as unit axes in those coordinates (+x the face's left, +y up, +z out of the
-// face, as in capture/canonical_face.h).
+// face, as in synth/canonical_face.h).
 #pragma once
 
 #include <Eigen/Core>

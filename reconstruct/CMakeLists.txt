@@ -6,12 +6,15 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d video)
 find_package(SQLite3 REQUIRED)  # reading COLMAP's database.db (feature_matching.cc)
 
 add_library(facecap_reconstruct
-  colmap.cc
+  colmap_dense.cc
+  colmap_model.cc
+  colmap_runner.cc
   evaluate_reconstruct.cc
   feature_matching.cc
   mesh_cleanup.cc
   reconstruct_stage.cc
   register.cc
+  rig_check.cc
   stereo.cc
   tracking.cc
 )

@@ -24,6 +24,7 @@
 #include "core/output_folder.h"
 #include "core/render.h"
 #include "core/sequence.h"
+#include "core/session_layout.h"
 #include "reconstruct/register.h"
 
 namespace facecap {
@@ -329,19 +330,31 @@ ReconstructEvaluation EvaluateReconstruct(const std::string& session_folder,
   }
   const fs::path truth(session.ground_truth);
   RequireFolder(truth, "the ground truth folder");
-  RequireFolder(folder / "capture", "capture's output (run facecap capture first)");
-  RequireFolder(folder / "reconstruct", "reconstruct's output (run facecap reconstruct first)");
-  const fs::path rec = folder / "reconstruct";
-  const std::string rig_path = RequireFile(folder / "capture" / "rig.yaml", "the calibrated rig");
-  const std::string sync_path = RequireFile(folder / "capture" / "sync.json", "capture's sync");
-  const std::string true_rig_path = RequireFile(truth / "rig.yaml", "the true rig");
-  const std::string true_sync_path = RequireFile(truth / "sync.json", "the true sync");
-  const std::string true_ply = RequireFile(truth / "sequence.ply", "the true mesh");
-  const std::string true_pc2 = RequireFile(truth / "sequence.pc2", "the true sequence");
-  const std::string reference_path = RequireFile(rec / "reference.ply", "the reference mesh");
-  const std::string tracked_ply = RequireFile(rec / "sequence.ply", "the tracked topology");
-  const std::string tracked_pc2 = RequireFile(rec / "sequence.pc2", "the tracked sequence");
-  const std::string report_path = RequireFile(rec / "reconstruct.json", "reconstruct's report");
+  RequireFolder(SessionPath(folder.string(), SessionFolder::kCapture),
+                "capture's output (run facecap capture first)");
+  RequireFolder(SessionPath(folder.string(), SessionFolder::kReconstruct),
+                "reconstruct's output (run facecap reconstruct first)");
+  const std::string session_dir = folder.string();
+  const std::string rig_path =
+      RequireFile(SessionPath(session_dir, SessionFile::kRig), "the calibrated rig");
+  const std::string sync_path =
+      RequireFile(SessionPath(session_dir, SessionFile::kSync), "capture's sync");
+  const std::string true_rig_path =
+      RequireFile(truth / FileName(SessionFile::kTruthRig), "the true rig");
+  const std::string true_sync_path =
+      RequireFile(truth / FileName(SessionFile::kTruthSync), "the true sync");
+  const std::string true_ply =
+      RequireFile(truth / FileName(SessionFile::kTruthSequence), "the true mesh");
+  const std::string true_pc2 =
+      RequireFile(truth / FileName(SessionFile::kTruthSequenceCache), "the true sequence");
+  const std::string reference_path =
+      RequireFile(SessionPath(session_dir, SessionFile::kReference), "the reference mesh");
+  const std::string tracked_ply =
+      RequireFile(SessionPath(session_dir, SessionFile::kSequence), "the tracked topology");
+  const std::string tracked_pc2 =
+      RequireFile(SessionPath(session_dir, SessionFile::kSequenceCache), "the tracked sequence");
+  const std::string report_path = RequireFile(
+      SessionPath(session_dir, SessionFile::kReconstructReport), "reconstruct's report");
 
   // Cameras, alignment, sync.
   const CameraRig rig = ReadRigYaml(rig_path);
@@ -706,7 +719,7 @@ std::string ReconstructEvaluation::ToText() const {
                           : std::string("not reported"))
     << (seconds_total ? ", " + FormatFixed(*seconds_total, 1) + " s in total" : std::string()) << "\n";
   s << "\n"
-    << std::left << std::setw(44) << "goal (issue 5)" << std::right << std::setw(10) << "goal"
+    << std::left << std::setw(44) << "goal" << std::right << std::setw(10) << "goal"
     << std::setw(12) << "measured"
     << "  result\n";
   for (const GoalCheck& g : goals) {
@@ -942,12 +955,16 @@ ReconstructEvaluation RunReconstructEvaluation(const std::string& session_folder
   while (out_text.size() > 1 && out_text.back() == '/') out_text.pop_back();
   const fs::path session_path = fs::absolute(session_folder).lexically_normal();
   const fs::path out =
-      out_text.empty() ? session_path / "evaluation" / "reconstruct" : fs::path(out_text);
+      out_text.empty()
+          ? fs::path(SessionPath(session_path.string(), SessionFolder::kEvaluateReconstruct))
+          : fs::path(out_text);
   const OutputFolderOptions out_options{
       "evaluate",
       force,
-      {(session_path / "reconstruct").string(), (session_path / "capture").string(),
-       (session_path / "ground_truth").string(), (session_path / "session.yaml").string()},
+      {SessionPath(session_path.string(), SessionFolder::kReconstruct),
+       SessionPath(session_path.string(), SessionFolder::kCapture),
+       SessionPath(session_path.string(), SessionFolder::kGroundTruth),
+       SessionPath(session_path.string(), SessionFile::kSessionYaml)},
       false,
       out_text.empty() ? "" : "--out"};
   if (fs::is_directory(out.parent_path().empty() ? fs::path(".") : out.parent_path())) {
@@ -963,11 +980,13 @@ ReconstructEvaluation RunReconstructEvaluation(const std::string& session_folder
   }
   // Written beside out_dir under a temporary name, renamed over it when complete.
   StagingFolder staging(out.string(), out_options);
-  WriteJsonWithTimings(staging.File("evaluation.json"), EvaluationJson(r, options), 2);
-  WriteTextAtomically(staging.File("vertex_errors.json"), VertexErrorsJson(r).dump() + "\n");
-  const Mesh reference =
-      ReadUncheckedMesh((fs::path(r.session) / "reconstruct" / "reference.ply").string());
-  WritePng(staging.File("geometry_error.png"), EvaluationPicture(r, reference, options));
+  WriteJsonWithTimings(staging.File(FileName(SessionFile::kEvaluateReconstructReport)),
+                       EvaluationJson(r, options), 2);
+  WriteTextAtomically(staging.File(FileName(SessionFile::kVertexErrors)),
+                      VertexErrorsJson(r).dump() + "\n");
+  const Mesh reference = ReadUncheckedMesh(SessionPath(r.session, SessionFile::kReference));
+  WritePng(staging.File(FileName(SessionFile::kGeometryErrorPicture)),
+           EvaluationPicture(r, reference, options));
   staging.Commit();
   return r;
 }

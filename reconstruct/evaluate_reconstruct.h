@@ -2,7 +2,7 @@
 // (`facecap evaluate reconstruct SESSION`): how well the rig was calibrated and synchronized, how
 // close the reference mesh and every tracked frame lie to the true surface, how much of the seen
 // face the reconstruction covers, how far tracked vertices drift from the skin point they started
-// on, and how long reconstruction took; each figure against the goals of issue 5 (stated for the
+// on, and how long reconstruction took; each figure against its goal (stated for the
 // default synthetic session; other sessions get the same table, read it with that in mind).
 //
 // Reads
@@ -89,7 +89,7 @@ struct ReconstructEvaluationOptions {
   int refit_iterations = 30;
   double refit_max_distance_mm = 2.0;
 
-  // Goals (issue 5, the default synthetic session).
+  // Goals (for the default synthetic session).
   double goal_reprojection_rms_px = 0.3;  // every camera
   double goal_camera_centre_mm = 0.5;     // every camera
   double goal_geometry_rms_mm = 0.5;      // reference frame and all tracked frames
@@ -243,7 +243,7 @@ ReconstructEvaluation EvaluateReconstruct(const std::string& session_folder,
 //   geometry_error.png    the reference mesh coloured by its signed error, a colour scale, and a
 //                         plot of drift RMS per frame
 //   vertex_errors.json    per-vertex signed distances to the true surface, mm (rounded to
-//                         0.001), for the report's renders (app/report_renders.h):
+//                         0.001), for the report's renders (report/report_renders.h):
 //                         {"units", "colour_limit_mm",
 //                          "reference": {"frame", "vertices", "geometry": {rms_mm, ...},
 //                                        "signed_error_mm": [...]},

@@ -1,7 +1,7 @@
 // SIFT matching of a COLMAP database's features that gives the same matches every run, for the
-// rig check (reconstruct/colmap.h). COLMAP 3.8's CPU exhaustive_matcher searches FLANN kd-trees
+// rig check (reconstruct/rig_check.h). COLMAP 3.8's CPU exhaustive_matcher searches FLANN kd-trees
 // seeded from std::random_device, so its matches, the triangulation, the depth range taken
-// from it and so every reconstruction after it changed from run to run (issue 16); there is no
+// from it and so every reconstruction after it changed from run to run; there is no
 // CPU brute-force option. This matches every pair of images by brute force the way COLMAP's
 // matcher defines a match (the angle between the uint8 descriptors, normalised to 512: ratio
 // test, distance limit, cross check) and writes the matches as a list for `colmap

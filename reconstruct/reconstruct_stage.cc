@@ -20,6 +20,7 @@
 #include "core/mesh_io.h"
 #include "core/output_folder.h"
 #include "core/sequence.h"
+#include "core/session_layout.h"
 
 namespace facecap {
 
@@ -188,7 +189,7 @@ nlohmann::json ResultJson(const ReconstructResult& r, const SessionConfig& sessi
   j["reference_frame"] = r.first_frame;
   j["cameras"] = r.cameras;
   j["units"] = "mm";
-  j["world_frame"] = "capture/rig.yaml";
+  j["world_frame"] = RelativePath(SessionFile::kRig);
   if (r.rig_checked) {
     nlohmann::json c;
     c["points3d"] = r.rig_check.points3d;
@@ -337,14 +338,14 @@ ReconstructResult RunReconstructStage(const std::string& session_or_yaml,
   ReconstructResult r;
   const SessionConfig session = LoadSessionConfig(session_or_yaml);
   r.session_folder = session.folder;
-  r.output_folder = (fs::path(session.folder) / "reconstruct").string();
+  r.output_folder = SessionPath(session.folder, SessionFolder::kReconstruct);
   r.cameras = session.camera_count();
   const OutputFolderOptions out_options{"reconstruct", false, {}, false, ""};
   CheckOutputFolder(r.output_folder, out_options);
 
-  const std::string capture_dir = (fs::path(session.folder) / "capture").string();
-  const std::string rig_path = capture_dir + "/rig.yaml";
-  const std::string sync_path = capture_dir + "/sync.json";
+  const std::string capture_dir = SessionPath(session.folder, SessionFolder::kCapture);
+  const std::string rig_path = SessionPath(session.folder, SessionFile::kRig);
+  const std::string sync_path = SessionPath(session.folder, SessionFile::kSync);
   if (!FileExists(rig_path) || !FileExists(sync_path)) {
     throw IoError(session.folder + ": no capture output (" +
                   (FileExists(rig_path) ? sync_path : rig_path) + " is missing): run `facecap " +
@@ -502,16 +503,19 @@ ReconstructResult RunReconstructStage(const std::string& session_or_yaml,
     r.tracking_seconds = step.Seconds();
 
     // 5. Outputs.
-    WriteMesh(out.File("reference.ply"), reference, measured_property);
-    WriteMesh(out.File("sequence.ply"), tracked.sequence.FrameMesh(0), measured_property);
-    WriteSequencePc2(out.File("sequence.pc2"), tracked.sequence, r.first_frame);
+    WriteMesh(out.File(FileName(SessionFile::kReference)), reference, measured_property);
+    WriteMesh(out.File(FileName(SessionFile::kSequence)), tracked.sequence.FrameMesh(0),
+              measured_property);
+    WriteSequencePc2(out.File(FileName(SessionFile::kSequenceCache)), tracked.sequence,
+                     r.first_frame);
     const int overlay_camera = options.overlay_camera >= 0 ? options.overlay_camera : r.cameras / 2;
-    WritePng(out.File("overlay.png"),
+    WritePng(out.File(FileName(SessionFile::kOverlay)),
              OverlayPicture(rig.cameras[overlay_camera], reference_images[overlay_camera],
                             last_images[overlay_camera], tracked.sequence, r.first_frame));
     r.total_seconds = total.Seconds();
     r.cpu_seconds = ProcessCpuSeconds(/*include_children=*/true) - cpu_start;
-    WriteJsonWithTimings(out.File("reconstruct.json"), ResultJson(r, session), 2);
+    WriteJsonWithTimings(out.File(FileName(SessionFile::kReconstructReport)),
+                         ResultJson(r, session), 2);
     out.Commit();
   } catch (const ExternalToolError& e) {
     // The COLMAP logs live in the staging folder, which goes when the stage fails: keep them.

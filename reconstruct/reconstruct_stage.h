@@ -4,7 +4,7 @@
 //   1. the reference frame (the session's first frame unless given) of every camera, decoded
 //      from the videos through the synchronization;
 //   2. optionally, the rig checked against that footage with COLMAP (SIFT, triangulation with the
-//      rig's poses, bundle adjustment with the intrinsics fixed: reconstruct/colmap.h); a rig
+//      rig's poses, bundle adjustment with the intrinsics fixed: reconstruct/rig_check.h); a rig
 //      that does not fit is an error naming the camera; the sparse points also give the depth
 //      range of the dense matching;
 //   3. dense stereo of neighbouring pairs (reconstruct/stereo.h), the depth and normal maps
@@ -33,8 +33,9 @@
 #include <string>
 #include <vector>
 
-#include "reconstruct/colmap.h"
+#include "reconstruct/colmap_dense.h"
 #include "reconstruct/mesh_cleanup.h"
+#include "reconstruct/rig_check.h"
 #include "reconstruct/stereo.h"
 #include "reconstruct/tracking.h"
 

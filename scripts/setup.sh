@@ -33,7 +33,7 @@ PACKAGES=(
   libegl-dev libgl-dev libegl-mesa0 libgbm1 libpng-dev
   chromium  # the report's rendering test (headless, tests/app/run_cli_test.cc)
   clang libclang-rt-14-dev time  # the libFuzzer targets of the readers (scripts/fuzz.sh)
-  blender python3-numpy  # the exporters' client test (tests/animate/export_blender_test.cc)
+  blender python3-numpy  # the exporters' client test (tests/export/export_blender_test.cc)
 )
 # Node.js and npm only where no npm is on the PATH (a machine may carry a newer Node.js).
 if ! command -v npm >/dev/null 2>&1; then PACKAGES+=(nodejs npm); fi

@@ -2,6 +2,7 @@
 find_package(Ceres REQUIRED)
 
 add_library(facecap_select
+  feature_points_file.cc
   hk_classification.cc
   motion.cc
   range_of_motion.cc
@@ -11,7 +12,7 @@ add_library(facecap_select
   selection_picture.cc
   select_stage.cc
 )
-# facecap_interpolate (animate/): the rom-greedy strategy's layout and interpolant (select_stage.h
+# facecap_interpolate (interpolate/): the rom-greedy strategy's layout and interpolant (select_stage.h
 # holds its options).
 target_link_libraries(facecap_select
   PUBLIC facecap_core facecap_interpolate

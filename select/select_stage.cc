@@ -15,6 +15,7 @@
 #include "core/log.h"
 #include "core/mesh_io.h"
 #include "core/output_folder.h"
+#include "core/session_layout.h"
 #include "select/motion.h"
 #include "select/selection_picture.h"
 
@@ -46,7 +47,7 @@ void SelectJob::Check() const {
 
 namespace {
 
-// The rom-greedy strategy (select_stage.h): the layout of animate/greedy_placement.h on every
+// The rom-greedy strategy (select_stage.h): the layout of interpolate/greedy_placement.h on every
 // frame of `sequence`, as Selection (roles landmark, farthest, greedy) and its summary.
 Selection SelectRomGreedy(const SelectJob& job, const MeshSequence& sequence,
                           const VertexAdjacency& adjacency, const Segmentation& segments,
@@ -273,7 +274,8 @@ SelectResult RunSelectJob(const SelectJob& job_in) {
   const Mesh mesh = sequence.FrameMesh(0);
   const PositionsD frame0 = sequence.Frame(0).cast<double>();
 
-  WriteJson(job.out_dir + "/feature_points.json", SelectionJson(job, r, frame0));
+  WriteJson(job.out_dir + "/" + FileName(SessionFile::kFeaturePoints),
+            SelectionJson(job, r, frame0));
 
   VertexProperties curvature;
   curvature.AddFloat("H", ToVector(r.analysis.frame0.H));
@@ -290,8 +292,8 @@ SelectResult RunSelectJob(const SelectJob& job_in) {
   WriteMesh(job.out_dir + "/segments.ply", mesh, segments);
 
   if (job.write_picture) {
-    WriteSelectionPicture(job.out_dir + "/selection.png", mesh, r.segments, r.selection,
-                          r.refined ? &r.range_of_motion : nullptr);
+    WriteSelectionPicture(job.out_dir + "/" + FileName(SessionFile::kSelectionPicture), mesh,
+                          r.segments, r.selection, r.refined ? &r.range_of_motion : nullptr);
   }
   r.seconds_write = watch.Seconds();
 
@@ -349,7 +351,7 @@ SelectResult RunSelectJob(const SelectJob& job_in) {
                          {"refine", r.seconds_refine}, {"select", r.seconds_select},
                          {"write", r.seconds_write}};
   report["segments"] = SelectionJson(job, r, frame0)["segments"];
-  WriteJsonWithTimings(job.out_dir + "/report.json", report, 1);
+  WriteJsonWithTimings(job.out_dir + "/" + FileName(SessionFile::kSelectReport), report, 1);
   staging.Commit();
   return r;
 }

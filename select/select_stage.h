@@ -3,9 +3,9 @@
 // HK classes, segments), refines the segment edges with the range of motion, selects N points,
 // writes feature_points.json, segments.ply, curvature.ply, report.json and selection.png.
 //
-// Strategy rom-greedy (SelectionStrategy::kRomGreedy, animate/greedy_placement.h): the layout for
-// the training-free interpolant, as `facecap evaluate animate` makes it. The training frames are
-// every frame of the sequence (the range of motion, PrepareGreedyFrames), the neutral its first
+// Strategy rom-greedy (SelectionStrategy::kRomGreedy, interpolate/greedy_placement.h): the layout
+// for the training-free interpolant, as `facecap evaluate animate` makes it. The training frames
+// are every frame of the sequence (the range of motion, PrepareGreedyFrames), the neutral its first
 // frame, the fixed points the characteristic points, the interpolant RbfOptions' defaults
 // (biharmonic) on the uncut edge graph, N = selection.num_points. Roles in feature_points.json:
 // landmark, farthest (the base), greedy (added by a round). The curvature, segments and picture
@@ -17,7 +17,7 @@
 #include <string>
 
 #include "core/sequence.h"
-#include "animate/greedy_placement.h"
+#include "interpolate/greedy_placement.h"
 #include "select/range_of_motion.h"
 #include "select/selection.h"
 #include "select/sequence_analysis.h"

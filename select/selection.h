@@ -22,7 +22,7 @@ enum class SelectionStrategy {
   kPaper,     // segments, quotas, deepest / edge / farthest (the paper)
   kFarthest,  // geodesic farthest-point sampling over the whole surface (baseline)
   kRandom,    // seeded uniform random vertices (baseline)
-  // facecap's layout for the training-free interpolant (animate/greedy_placement.h): greedy on
+  // facecap's layout for the training-free interpolant (interpolate/greedy_placement.h): greedy on
   // the interpolant's residual over the range of motion. It needs the frames: the select stage
   // does it (select/select_stage.h), not SelectFeaturePoints.
   kRomGreedy,

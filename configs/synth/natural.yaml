@@ -1,4 +1,4 @@
-# facecap synth: natural skin, the condition most footage is filmed in (issue 17): no make-up
+# facecap synth: natural skin, the condition most footage is filmed in: no make-up
 # speckle; pores at their real scale, mottled pigment, light stubble, a subsurface-like softening;
 # one key light with cast shadows and a specular sheen; cameras whose exposure and white balance
 # differ, lossy (MJPEG) video, motion blur of half a frame. Everything else as default.yaml.

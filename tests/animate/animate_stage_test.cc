@@ -18,16 +18,16 @@
 #include <nlohmann/json.hpp>
 #include <random>
 
-#include "animate/c3d.h"
-#include "animate/export_stage.h"
-#include "animate/sensor_placement.h"
-#include "capture/canonical_face.h"
-#include "capture/expressions.h"
-#include "capture/synth_session.h"
 #include "core/error.h"
 #include "core/geometry.h"
 #include "core/mesh_io.h"
 #include "core/sequence.h"
+#include "export/c3d.h"
+#include "export/export_stage.h"
+#include "interpolate/sensor_placement.h"
+#include "synth/canonical_face.h"
+#include "synth/expressions.h"
+#include "synth/synth_session.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {

@@ -11,8 +11,8 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "capture/synth_session.h"
 #include "core/image.h"
+#include "synth/synth_session.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {
@@ -55,7 +55,7 @@ TEST(EvaluateAnimateTest, SmallSessionEndToEnd) {
     SCOPED_TRACE("the command prints the table and writes the folder");
     ASSERT_EQ(testing::RunFacecap("evaluate animate " + s + " --percents 2 5 -q", &out), 0) << out;
     EXPECT_NE(out.find("paper-area"), std::string::npos) << out;
-    EXPECT_NE(out.find("goals (issue 8)"), std::string::npos) << out;
+    EXPECT_NE(out.find("\ngoals\n"), std::string::npos) << out;
     EXPECT_TRUE(fs::is_regular_file(s + "/evaluation/animate/evaluation.json"));
     const Image plot = ReadPng(s + "/evaluation/animate/error_vs_n.png");
     EXPECT_GT(plot.width, 500);

@@ -1,5 +1,5 @@
 // Retargeting (animate/retarget.h) onto the canonical face with other proportions at another
-// resolution (capture/target_face.h): the goal of issue 8 item 7 (mouth opening and eye closure
+// resolution (synth/target_face.h): the goal for the mouth opening and the eye closure
 // peak on the source's frames, with the source's magnitudes times the anthropometric ratio within
 // 10 %) and the errors of item 8 (a target without usable landmarks, a source without feature
 // points or landmarks: one line, nothing written).
@@ -10,21 +10,21 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
-#include <iterator>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 
-#include "animate/sensor_placement.h"
-#include "capture/canonical_face.h"
-#include "capture/expressions.h"
-#include "capture/synth_session.h"
-#include "capture/target_face.h"
 #include "core/error.h"
 #include "core/geometry.h"
 #include "core/mesh_io.h"
 #include "core/synthetic_surfaces.h"
+#include "interpolate/sensor_placement.h"
 #include "reconstruct/register.h"
+#include "synth/canonical_face.h"
+#include "synth/expressions.h"
+#include "synth/synth_session.h"
+#include "synth/target_face.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {

@@ -1,4 +1,4 @@
-// The same inputs and options give byte-identical outputs (issue 16 case 10: capture/rig.yaml
+// The same inputs and options give byte-identical outputs (capture/rig.yaml
 // changed in its last digits from run to run, reconstruct's tracked RMS between 1.75 and 1.90
 // mm on one capture), so that a resumed run can be checked against an uninterrupted one.
 //

@@ -10,10 +10,10 @@
 #include <string>
 
 #include "capture/capture_stage.h"
-#include "capture/synth_session.h"
 #include "core/files.h"
 #include "core/mesh_io.h"
 #include "core/sequence.h"
+#include "synth/synth_session.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {

@@ -7,7 +7,7 @@
 #include <fstream>
 #include <string>
 
-#include "tests/animate/export_fixture.h"
+#include "tests/export/export_fixture.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {

@@ -7,10 +7,10 @@
 #include <string>
 #include <utility>
 
-#include "capture/canonical_face.h"
 #include "core/landmarks_file.h"
 #include "core/mesh_io.h"
 #include "core/synthetic_surfaces.h"
+#include "synth/canonical_face.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {

@@ -1,4 +1,4 @@
-// The facecap binary as a hostile (or careless) user drives it, issue 16 cases 1, 2 and 7:
+// The facecap binary as a hostile (or careless) user drives it:
 // --out naming a folder of the user's, a home folder, the session itself or a command's own
 // input; synth --overwrite on a folder that is not a session; a full disk under curvature,
 // landmarks --mesh, export and select; a second command on a session that another one holds.
@@ -16,9 +16,9 @@
 #include <set>
 #include <string>
 
-#include "capture/canonical_face.h"
 #include "core/mesh_io.h"
-#include "tests/animate/export_fixture.h"
+#include "synth/canonical_face.h"
+#include "tests/export/export_fixture.h"
 #include "tests/support/session_text.h"
 #include "tests/support/small_disk.h"
 #include "tests/support/temp_dir.h"
@@ -72,7 +72,7 @@ class OutputSafetyCli : public ::testing::Test {
   std::string out_;
 };
 
-// Issue 16 case 1: `--out decoy` left only feature_points.c3d in decoy; `--out ~` deleted the
+// `--out decoy` left only feature_points.c3d in decoy; `--out ~` deleted the
 // home folder's .ssh/ and Documents/.
 TEST_F(OutputSafetyCli, OutIntoAFolderOfTheUsersIsRefusedAndNothingIsLost) {
   for (const std::string folder : {"decoy", "home"}) {
@@ -107,7 +107,7 @@ TEST_F(OutputSafetyCli, OutIntoAFolderOfTheUsersIsRefusedAndNothingIsLost) {
             (std::set<std::string>{".facecap-output", "sequence.pc2", "sequence.ply"}));
 }
 
-// Issue 16 case 1: `--out s` replaced a whole session with one .c3d; `facecap animate s --out
+// `--out s` replaced a whole session with one .c3d; `facecap animate s --out
 // s/reconstruct` overwrote its own input.
 TEST_F(OutputSafetyCli, OutOverTheSessionOrAnInputIsRefused) {
   const auto before = Snapshot(session_);
@@ -127,7 +127,7 @@ TEST_F(OutputSafetyCli, OutOverTheSessionOrAnInputIsRefused) {
   EXPECT_EQ(Snapshot(session_), before);
 }
 
-// Issue 16 case 1: `facecap synth --overwrite` deleted a folder that was not a session.
+// `facecap synth --overwrite` deleted a folder that was not a session.
 TEST_F(OutputSafetyCli, SynthOverwriteRefusesAFolderItDidNotMake) {
   // A tiny session that synth renders in under a second.
   Write(dir_.File("tiny.yaml"),
@@ -150,7 +150,7 @@ TEST_F(OutputSafetyCli, SynthOverwriteRefusesAFolderItDidNotMake) {
             (std::set<std::string>{"decoy", "home", "made", "s", "tiny.yaml"}));
 }
 
-// Issue 16 case 2: on a full disk curvature printed "wrote" for a third of the file, landmarks
+// on a full disk curvature printed "wrote" for a third of the file, landmarks
 // --mesh left a 0-byte landmarks.json, export --format ply reported success with empty frames,
 // and select left a truncated curvature.ply beside a complete feature_points.json. The disk is
 // a 5 MB tmpfs filled up (or, where mounting is not allowed, a file-size limit of 0).
@@ -199,7 +199,7 @@ TEST_F(FullDiskCli, EveryWriteFailsWithTheReasonAndLeavesNothing) {
   EXPECT_EQ(testing::FolderEntries(folder_), before);  // no partial output under any name
 }
 
-// Issue 16 case 7: `facecap select s --points 300` during `facecap run s` swapped select's
+// `facecap select s --points 300` during `facecap run s` swapped select's
 // output mid-run. A command that writes a session is refused while another holds it.
 TEST_F(OutputSafetyCli, ASecondCommandOnALockedSessionIsRefused) {
   const std::string lock = session_ + "/.facecap-run.lock";

@@ -13,12 +13,12 @@
 #include <string>
 #include <vector>
 
-#include "capture/canonical_face.h"
-#include "capture/expressions.h"
 #include "core/landmarks_file.h"
 #include "core/mesh_io.h"
 #include "core/sequence.h"
 #include "reconstruct/register.h"
+#include "synth/canonical_face.h"
+#include "synth/expressions.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {

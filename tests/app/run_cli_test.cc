@@ -18,7 +18,7 @@
 #include <sstream>
 
 #include "capture/session.h"
-#include "capture/synth_session.h"
+#include "synth/synth_session.h"
 #include "tests/support/session_text.h"
 #include "tests/support/small_session.h"
 #include "tests/support/temp_dir.h"

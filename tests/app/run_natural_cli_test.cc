@@ -1,4 +1,4 @@
-// `facecap run` end to end on natural skin (issue 17): the small synthetic session of
+// `facecap run` end to end on natural skin: the small synthetic session of
 // tests/support/small_session.h, rendered as configs/synth/natural.yaml renders (no make-up
 // speckle, pores, mottling, stubble, subsurface softening, one key light with cast shadows and a
 // specular sheen, unequal exposure and white balance, MJPEG video, motion blur). Before the
@@ -10,13 +10,13 @@
 // Measured (natural.yaml's seed 1): reference RMS 0.73 mm (the 4 212 measured vertices 0.66, the
 // 1 788 filled 0.89; 35 % of the area filled), coverage 46 % of the seen face, inner eye
 // corners 37.9 mm apart against 37.35 true; the last frame's drift 2.7 mm (tracking on natural
-// skin, issue 17 part 3, is not solved: not asserted here).
+// skin is not solved: not asserted here).
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
-#include "capture/synth_session.h"
+#include "synth/synth_session.h"
 #include "tests/support/session_text.h"
 #include "tests/support/small_session.h"
 #include "tests/support/temp_dir.h"

@@ -19,13 +19,14 @@
 #include <string>
 #include <vector>
 
-#include "capture/appearance.h"
 #include "capture/camera_rig.h"
 #include "capture/charuco_board.h"
 #include "capture/rig_renderer.h"
-#include "capture/seeded_random.h"
 #include "core/error.h"
 #include "core/rigid.h"
+#include "core/seeded_random.h"
+#include "synth/appearance.h"
+#include "synth/calibration_trajectory.h"
 
 namespace facecap {
 namespace {

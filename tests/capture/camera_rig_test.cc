@@ -240,7 +240,7 @@ TEST(RigYamlTest, ErrorsNameTheFileCameraAndKey) {
   expect_invalid(not_rotation, {"cam01", "R"});
   // Not YAML at all.
   expect_invalid("this is : not [ a rig", {"bad.yaml"});
-  // Issue 16 case 9: nested 40 000 deep, OpenCV's YAML reader recursed until it crashed.
+  // nested 40 000 deep, OpenCV's YAML reader recursed until it crashed.
   expect_invalid("%YAML:1.0\ncameras: " + std::string(40000, '[') + std::string(40000, ']') + "\n",
                  {"bad.yaml", "nested deeper than"});
   std::string block = "%YAML:1.0\n";

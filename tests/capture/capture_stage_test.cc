@@ -9,9 +9,9 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "capture/synth_session.h"
 #include "core/error.h"
 #include "core/rigid.h"
+#include "synth/synth_session.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {
@@ -24,7 +24,7 @@ SynthOptions Session() {
   o.vertices = 2000;
   o.texture_size = 512;
   o.rig.camera_count = 3;
-  o.rig.width = 640;  // the default resolution: the goals (issue 5) are stated for it
+  o.rig.width = 640;  // the default resolution: the goals are stated for it
   o.rig.height = 480;
   o.supersample = 1;
   o.frames = 4;
@@ -90,7 +90,7 @@ TEST_F(CaptureStageTest, FindsTheTrueSyncAndCalibratesTheRig) {
     const double centre_mm =
         (truth_from_calibrated.Apply(cam.Center()) - truth_cam.Center()).norm();
     // 36 board poses at 640x480: measured 0.04-0.08 mm (at 320x240: 0.55-1.14 mm); the goal
-    // of issue 5 is 0.5 mm.
+    // is 0.5 mm.
     EXPECT_LT(centre_mm, 0.3) << cam.name;
     // World-from-camera rotations, the calibrated one carried into the true world.
     const Eigen::Matrix3d relative = (truth_from_calibrated.rotation * cam.R.transpose()) *

@@ -16,6 +16,8 @@
 #include "capture/camera_rig.h"
 #include "capture/rig_renderer.h"
 #include "core/error.h"
+#include "synth/appearance.h"
+#include "synth/calibration_trajectory.h"
 
 namespace facecap {
 namespace {

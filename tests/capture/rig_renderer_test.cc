@@ -16,11 +16,11 @@
 #include <string>
 #include <vector>
 
-#include "capture/appearance.h"
 #include "capture/camera_rig.h"
-#include "capture/canonical_face.h"
 #include "core/error.h"
 #include "core/geometry.h"
+#include "synth/appearance.h"
+#include "synth/canonical_face.h"
 
 namespace facecap {
 namespace {
@@ -93,7 +93,7 @@ std::unique_ptr<TexturedMesh> RigRendererTest::mesh_;
 std::unique_ptr<RigRenderer> RigRendererTest::renderer_;
 std::string RigRendererTest::error_;
 
-// The key test of the rig (issue 4, item 10): a ground-truth vertex projected with its
+// The key test of the rig: a ground-truth vertex projected with its
 // ground-truth camera lands where the renderer drew it, checked against the depth buffer.
 TEST_F(RigRendererTest, DepthAtTheProjectionOfAVertexIsTheVertexDepth) {
   for (int c = 0; c < static_cast<int>(Rig().cameras.size()); ++c) {

@@ -12,8 +12,8 @@
 #include <random>
 
 #include "capture/session.h"
-#include "capture/synth_session.h"
 #include "core/error.h"
+#include "synth/synth_session.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {
@@ -218,7 +218,7 @@ TEST(SessionConfigTest, ErrorsNameTheKeyAndLine) {
             std::string::npos);
   EXPECT_NE(error(board + two + "session:\n  length_unit: cm\n").find("must be mm"),
             std::string::npos);
-  // Issue 16 case 9: 99999999999 passed and wrapped to 1215752194; a key given twice kept the
+  // 99999999999 passed and wrapped to 1215752194; a key given twice kept the
   // last; 40 000 levels of nesting crashed yaml-cpp.
   const std::string huge = error(board + two + "frames:\n  count: 99999999999\n");
   EXPECT_NE(huge.find("frames.count: expected a whole number from -2147483648 to 2147483647"),

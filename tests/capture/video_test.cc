@@ -167,7 +167,7 @@ TEST(VideoTest, MissingCorruptAndTruncatedFilesGiveErrors) {
   } catch (const IoError& e) {
     EXPECT_NE(std::string(e.what()).find("cam07.avi does not exist"), std::string::npos);
   }
-  // Issue 16 case 9: a device, a folder or a pipe was "a video that does not exist".
+  // a device, a folder or a pipe was "a video that does not exist".
   try {
     ProbeVideo("/dev/zero");
     FAIL();

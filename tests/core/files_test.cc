@@ -1,4 +1,4 @@
-// Checked atomic writes (core/files.h). Issue 16: on a full disk facecap printed "wrote" for a
+// Checked atomic writes (core/files.h). on a full disk facecap printed "wrote" for a
 // third of a file and left 0-byte files under their final names, because writes went through
 // streams whose errors nobody checked (or were checked before close()).
 #include "core/files.h"
@@ -131,7 +131,7 @@ TEST(AtomicFileViaPath, TheWritersFileIsSyncedAndRenamed) {
   EXPECT_EQ(testing::FolderEntries(dir.path()), std::set<std::string>{"v.avi"});
 }
 
-// Issue 16 case 9: "video /dev/zero does not exist", "folder X does not exist" when X is a file.
+// "video /dev/zero does not exist", "folder X does not exist" when X is a file.
 TEST(RequireRegularFile, SaysWhatThePathIsInstead) {
   TempDir dir;
   auto message = [](const std::function<void()>& f) {

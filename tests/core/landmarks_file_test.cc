@@ -252,8 +252,7 @@ TEST(Scale, MissingOrCoincidentCornersAreInvalidInput) {
   EXPECT_THROW(MmPerUnitFromEndocanthions(set, 31.4), InvalidInput);
 }
 
-
-// Issue 16 case 9: "vertex": 4294967301 became vertex 5, 1e400 was exit 3 "internal error", a
+// "vertex": 4294967301 became vertex 5, 1e400 was exit 3 "internal error", a
 // position 1 m away snapped silently; duplicate keys kept the last.
 TEST(LandmarksHostile, IntegersBeyondRangeAreRefusedNotWrapped) {
   TempDir dir;

@@ -425,9 +425,8 @@ TEST(MeshIo, FailedWriterLeavesNoFileAndNoTemporaryFile) {
   EXPECT_EQ(FolderEntries(dir.path()), std::set<std::string>{fs::path(next).filename().string()});
 }
 
-
 // ---------------------------------------------------------------------------------------------
-// Issue 16 cases 3, 4 and 8: headers that crashed every mesh reader (exit 139), looped forever
+// headers that crashed every mesh reader (exit 139), looped forever
 // or grew to gigabytes inside OpenMesh, and OBJ/PLY content that was dropped without a word.
 
 // A small valid tetrahedron's header lines and body, to corrupt one piece at a time.

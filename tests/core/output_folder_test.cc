@@ -1,4 +1,4 @@
-// Who may write where (core/output_folder.h). Issue 16: `--out DIR` deleted the contents of any
+// Who may write where (core/output_folder.h). `--out DIR` deleted the contents of any
 // existing folder (a decoy home lost .ssh/ and Documents/), `--out SESSION` replaced a session
 // with one file, `facecap animate s --out s/reconstruct` overwrote its own input, and the
 // leftover cleanup followed a symbolic link out of the session. Each case is pinned here.
@@ -83,7 +83,7 @@ TEST(OutputFolder, AnEmptyFolderIsAccepted) {
   EXPECT_EQ(ReadText(dir.File("out/a.txt")), "a");
 }
 
-// Issue 16 case 1: `facecap export s --format c3d --out decoy` left only the .c3d in decoy.
+// `facecap export s --format c3d --out decoy` left only the .c3d in decoy.
 TEST(OutputFolder, AFolderWithOtherFilesIsRefusedAndKept) {
   TempDir dir;
   Write(dir.File("decoy/keep.txt"), "mine");
@@ -127,7 +127,7 @@ TEST(OutputFolder, ForceNeverReplacesAFileItDidNotWrite) {
   EXPECT_EQ(testing::FolderEntries(dir.path()), std::set<std::string>{"decoy"});
 }
 
-// Issue 16 case 1: `--out s` replaced a whole session with one .c3d.
+// `--out s` replaced a whole session with one .c3d.
 TEST(OutputFolder, ASessionFolderIsRefusedEvenWithForce) {
   TempDir dir;
   Write(dir.File("s/session.yaml"), "cameras: []\n");
@@ -138,7 +138,7 @@ TEST(OutputFolder, ASessionFolderIsRefusedEvenWithForce) {
   EXPECT_EQ(testing::FolderEntries(dir.File("s")), std::set<std::string>{"session.yaml"});
 }
 
-// Issue 16 case 1: `facecap animate s --out s/reconstruct` overwrote its own input.
+// `facecap animate s --out s/reconstruct` overwrote its own input.
 TEST(OutputFolder, AnotherCommandsOutputIsRefused) {
   TempDir dir;
   OutputFolderOptions reconstruct;
@@ -258,7 +258,7 @@ TEST(OutputFolder, AnOutputFromBeforeMarkersIsRecognisedByItsFingerprint) {
   EXPECT_TRUE(WrittenBy(dir.File("s/select"), "select"));
 }
 
-// Issue 16 case 9: the leftover cleanup followed a symlinked videos/ and deleted files outside
+// the leftover cleanup followed a symlinked videos/ and deleted files outside
 // the session.
 TEST(Leftovers, DeadProcessesTemporariesGoSymbolicLinksAreNotFollowed) {
   TempDir dir;

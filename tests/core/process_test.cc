@@ -1,4 +1,4 @@
-// Child processes (core/process.h) and the session lock (core/session_lock.h). Issue 16 case 6:
+// Child processes (core/process.h) and the session lock (core/session_lock.h). Found in a review:
 // facecap killed during COLMAP's poisson_mesher left COLMAP running, holding
 // SESSION/.facecap-run.lock (the lock's descriptor was inherited), and the next run was refused
 // until it ended.

@@ -10,7 +10,7 @@ endif()
 
 # Iterations of each bounded ctest run (after the seed corpus).
 set(FACECAP_FUZZ_RUNS 20000 CACHE STRING "libFuzzer -runs of each ctest fuzz test")
-# Also fuzz app/run_config.h's ParseRunConfig in fuzz_session_yaml: links facecap_pipeline, which
+# Also fuzz pipeline/run_config.h's ParseRunConfig in fuzz_session_yaml: links facecap_pipeline, which
 # builds every library of the project (a long build with the sanitizers).
 option(FACECAP_FUZZ_PIPELINE "fuzz_session_yaml also runs ParseRunConfig (builds all libraries)" OFF)
 
@@ -51,7 +51,7 @@ facecap_add_fuzzer(pc2 65536 LIBS facecap_core)
 facecap_add_fuzzer(c3d 65536 LIBS facecap_export)
 # The JSON and YAML corpora hold inputs nested 40 000 to 100 000 levels deep (80-100 KB).
 facecap_add_fuzzer(landmarks_json 131072 LIBS facecap_core)
-facecap_add_fuzzer(feature_points_json 65536 LIBS facecap_export)
+facecap_add_fuzzer(feature_points_json 65536 LIBS facecap_select)
 if(FACECAP_FUZZ_PIPELINE)
   facecap_add_fuzzer(session_yaml 131072 LIBS facecap_capture facecap_pipeline)
   target_compile_definitions(fuzz_session_yaml PRIVATE FACECAP_FUZZ_RUN_CONFIG)

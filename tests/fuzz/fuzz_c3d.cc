@@ -2,8 +2,8 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "animate/c3d.h"
 #include "core/error.h"
+#include "export/c3d.h"
 #include "tests/fuzz/fuzz_input.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

@@ -2,8 +2,8 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "animate/feature_points_file.h"
 #include "core/error.h"
+#include "select/feature_points_file.h"
 #include "tests/fuzz/fuzz_input.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

@@ -2,7 +2,7 @@
 // parses it with core/yaml_config.h's YamlConfig (nesting check, yaml-cpp, duplicate keys) and
 // reads the session blocks. Built with FACECAP_FUZZ_RUN_CONFIG (CMake option
 // FACECAP_FUZZ_PIPELINE, which builds facecap_pipeline and so every library), the same text also
-// goes through facecap::ParseRunConfig (app/run_config.h: the stage sections). See
+// goes through facecap::ParseRunConfig (pipeline/run_config.h: the stage sections). See
 // tests/fuzz/fuzz_input.h; corpus in tests/fuzz/corpus/session_yaml/.
 #include <cstddef>
 #include <cstdint>
@@ -12,7 +12,7 @@
 #include "core/error.h"
 #include "tests/fuzz/fuzz_input.h"
 #ifdef FACECAP_FUZZ_RUN_CONFIG
-#include "app/run_config.h"
+#include "pipeline/run_config.h"
 #endif
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

@@ -4,8 +4,8 @@
 Run once and commit the result:  python3 tests/fuzz/make_corpus.py [--out DIR]
 
 Each corpus holds small valid files of its format, written here from the format's description
-(core/ply.h, core/mesh_io.h, core/sequence.h, animate/c3d.h, core/landmarks_file.h,
-animate/feature_points_file.h, capture/session.h, capture/camera_rig.h), and known bad inputs
+(core/ply.h, core/mesh_io.h, core/sequence.h, export/c3d.h, core/landmarks_file.h,
+select/feature_points_file.h, capture/session.h, capture/camera_rig.h), and known bad inputs
 kept as regression cases (bad_*; bad_fuzzed_* are the minimized reproducers of what fuzzing
 found, each fixed). Files are a few KB, except the deeply nested JSON/YAML inputs (40 000 to
 100 000 levels: 40-100 KB each, brackets left unclosed to keep them small). A reproducer of a
@@ -195,7 +195,7 @@ def pc2_corpus():
 
 
 # ---------------------------------------------------------------------------------------------
-# C3D (animate/c3d.h): the layout animate/c3d.cc writes, with knobs for the bad variants.
+# C3D (export/c3d.h): the layout export/c3d.cc writes, with knobs for the bad variants.
 
 def i16(v):
     return struct.pack("<H", v & 0xFFFF)
@@ -502,7 +502,7 @@ def session_corpus():
     # as<std::string>(), which throws YAML::TypedBadConversion).
     c["bad_fuzzed_non_scalar_key.yaml"] = b"? [a, b]\n: 1\n"
     c["bad_fuzzed_non_scalar_nested_key.yaml"] = b"session:\n  ? {name: x}\n  : 1\n"
-    # The same in a stage section (app/run_config.cc's ReadMap; with FACECAP_FUZZ_PIPELINE).
+    # The same in a stage section (pipeline/run_config.cc's ReadMap; with FACECAP_FUZZ_PIPELINE).
     c["bad_fuzzed_non_scalar_stage_key.yaml"] = b"select:\n  ? [a]\n  : 1\n"
     return c
 

@@ -19,12 +19,12 @@
 #include <string>
 #include <vector>
 
-#include "capture/appearance.h"
 #include "capture/camera_rig.h"
-#include "capture/canonical_face.h"
 #include "capture/rig_renderer.h"
 #include "core/error.h"
 #include "core/geometry.h"
+#include "synth/appearance.h"
+#include "synth/canonical_face.h"
 
 namespace facecap {
 namespace {

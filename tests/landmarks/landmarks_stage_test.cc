@@ -1,5 +1,5 @@
 // `facecap landmarks SESSION` on a small synthetic session (3 cameras at 640x480, 20 k vertices,
-// a jaw drop over 6 frames) against its ground truth (issue 6's goal: endocanthion 3D error
+// a jaw drop over 6 frames) against its ground truth (the goal: endocanthion 3D error
 // <= 1.0 mm). The capture and reconstruct stages' outputs are faked from the ground truth:
 // capture/rig.yaml is the true rig, capture/sync.json holds the true zero frames, and
 // reconstruct/ is the true mesh sequence (so the figures measure this stage alone). Also the
@@ -23,11 +23,11 @@
 
 #include "capture/camera_rig.h"
 #include "capture/sync.h"
-#include "capture/synth_session.h"
 #include "capture/video.h"
 #include "core/error.h"
 #include "core/image.h"
 #include "core/landmarks_file.h"
+#include "synth/synth_session.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {
@@ -101,7 +101,7 @@ void InnerEyeCornersWithinAMillimetreOfTheTruth(const std::string& s,
     ASSERT_NE(written, nullptr) << l.name;
     EXPECT_EQ(written->vertex, l.vertex);
     if (l.name.rfind("endocanthion", 0) == 0) {
-      // The goal of issue 6.
+      // The goal.
       EXPECT_LT(surface_mm, 1.0) << l.name;
       EXPECT_LT(vertex_mm, 1.0) << l.name;
       EXPECT_GE(l.frames_used, 4) << l.name;

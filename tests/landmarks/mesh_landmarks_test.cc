@@ -1,6 +1,6 @@
 // Mesh-only landmarks: pronasale and the inner eye corners of the canonical face (MediaPipe's
 // mesh and its refinement, ground truth = canonical vertices 4, 362, 133) under random rotation,
-// translation and scale, against the goal of issue 6 (endocanthion within 3 mm); the face-like
+// translation and scale, against the goal (endocanthion within 3 mm); the face-like
 // procedural surface as a second, different face; and surfaces that are not faces.
 #include "landmarks/mesh_landmarks.h"
 
@@ -14,9 +14,9 @@
 #include <utility>
 #include <vector>
 
-#include "capture/canonical_face.h"
 #include "core/error.h"
 #include "core/synthetic_surfaces.h"
+#include "synth/canonical_face.h"
 
 namespace facecap {
 namespace {
@@ -185,7 +185,7 @@ TEST(MeshLandmarksTest, ABumpOnAPlaneHasNoEyes) {
   ExpectNotAFace(MakeMesh(p, t), "nasal bridge");
 }
 
-// Issue 6: no false positives on the procedural surfaces of core/synthetic_surfaces.h, clean and
+// no false positives on the procedural surfaces of core/synthetic_surfaces.h, clean and
 // noisy, in random poses and scales, with the unit unknown and known: every one is refused with
 // InvalidInput (the check that failed in its message), none returns corners. One TEST (the
 // surfaces are cheap; about 2 s in all), a SCOPED_TRACE per case.

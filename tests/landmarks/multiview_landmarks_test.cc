@@ -10,8 +10,8 @@
 #include <cmath>
 #include <random>
 
-#include "capture/canonical_face.h"
 #include "core/error.h"
+#include "synth/canonical_face.h"
 
 namespace facecap {
 namespace {

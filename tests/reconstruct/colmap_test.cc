@@ -7,8 +7,6 @@
 //
 // The tests that run COLMAP take a few seconds each (SIFT on four images, matching,
 // triangulation, fusion, Poisson); the whole file runs in about a minute on two cores.
-#include "reconstruct/colmap.h"
-
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -21,15 +19,19 @@
 #include <string>
 #include <vector>
 
-#include "capture/appearance.h"
 #include "capture/camera_rig.h"
-#include "capture/canonical_face.h"
 #include "capture/rig_renderer.h"
 #include "core/error.h"
 #include "core/files.h"
 #include "core/geometry.h"
 #include "core/mesh_io.h"
+#include "reconstruct/colmap_dense.h"
+#include "reconstruct/colmap_model.h"
+#include "reconstruct/colmap_runner.h"
 #include "reconstruct/register.h"
+#include "reconstruct/rig_check.h"
+#include "synth/appearance.h"
+#include "synth/canonical_face.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {

@@ -23,13 +23,13 @@
 #include "capture/camera_rig.h"
 #include "capture/capture_stage.h"
 #include "capture/sync.h"
-#include "capture/synth_session.h"
 #include "core/error.h"
 #include "core/files.h"
 #include "core/geometry.h"
 #include "core/image.h"
 #include "core/mesh_io.h"
 #include "core/sequence.h"
+#include "synth/synth_session.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {

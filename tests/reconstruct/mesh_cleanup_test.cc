@@ -21,7 +21,6 @@
 #include <string>
 #include <vector>
 
-#include "capture/canonical_face.h"
 #include "core/error.h"
 #include "core/geometry.h"
 #include "core/log.h"
@@ -29,6 +28,7 @@
 #include "core/mesh_io.h"
 #include "core/synthetic_surfaces.h"
 #include "reconstruct/register.h"
+#include "synth/canonical_face.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {

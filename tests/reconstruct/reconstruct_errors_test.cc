@@ -14,10 +14,10 @@
 
 #include "capture/camera_rig.h"
 #include "capture/capture_stage.h"
-#include "capture/synth_session.h"
 #include "capture/video.h"
 #include "core/error.h"
 #include "reconstruct/reconstruct_stage.h"
+#include "synth/synth_session.h"
 #include "tests/support/session_text.h"
 #include "tests/support/temp_dir.h"
 

@@ -16,13 +16,13 @@
 #include <sstream>
 
 #include "capture/capture_stage.h"
-#include "capture/synth_session.h"
 #include "core/error.h"
 #include "core/geometry.h"
 #include "core/image.h"
 #include "core/mesh_io.h"
 #include "core/sequence.h"
 #include "reconstruct/register.h"
+#include "synth/synth_session.h"
 #include "tests/support/session_text.h"
 #include "tests/support/temp_dir.h"
 
@@ -190,7 +190,7 @@ void CheckErrors(const std::string& session, const testing::TempDir* dir) {
   } catch (const ExternalToolError& e) {
     EXPECT_NE(std::string(e.what()).find("no-such-colmap"), std::string::npos) << e.what();
   }
-  // Issue 16 case 9: COLMAP failed, and the "full log" its message named lay in the staging
+  // COLMAP failed, and the "full log" its message named lay in the staging
   // folder that the failure had just removed. The log is kept in SESSION/logs/.
   const std::string fake = dir->File("failing-colmap");
   std::ofstream(fake) << "#!/bin/sh\necho \"the fake COLMAP fails: $1\"\nexit 3\n";

@@ -1,5 +1,5 @@
 // Non-rigid registration (reconstruct/register.h) against ground truth. A synthetic performance of
-// the canonical face (capture/expressions.h: jaw drop and smile ramping up) is posed on two
+// the canonical face (synth/expressions.h: jaw drop and smile ramping up) is posed on two
 // refinements of the face with different topologies; the frames the algorithm sees come from the
 // other refinement (and are decimated differently per frame), so it never sees a correspondence,
 // while the test knows where each template vertex belongs: at its own posed position.
@@ -19,11 +19,11 @@
 #include <string>
 #include <vector>
 
-#include "capture/canonical_face.h"
-#include "capture/expressions.h"
 #include "core/error.h"
 #include "core/geometry.h"
 #include "core/log.h"
+#include "synth/canonical_face.h"
+#include "synth/expressions.h"
 
 namespace facecap {
 namespace {

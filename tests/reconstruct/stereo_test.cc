@@ -20,12 +20,12 @@
 #include <string>
 #include <vector>
 
-#include "capture/appearance.h"
 #include "capture/camera_rig.h"
-#include "capture/canonical_face.h"
 #include "capture/rig_renderer.h"
 #include "core/error.h"
 #include "core/geometry.h"
+#include "synth/appearance.h"
+#include "synth/canonical_face.h"
 
 namespace facecap {
 namespace {
@@ -191,7 +191,7 @@ double StereoFaceTest::cpu_seconds_ = 0.0;
 std::string StereoFaceTest::error_;
 
 // The key accuracy test. Measured with the single-scale matching (pyramid_levels 0, before
-// issue 17): median |error| 0.054-0.056 mm (0.13-0.15 mm with SGBM's own sub-pixel estimate,
+// ): median |error| 0.054-0.056 mm (0.13-0.15 mm with SGBM's own sub-pixel estimate,
 // subpixel_radius_px = 0), 90th percentile 0.16-0.19 mm, coverage of the face 0.77-0.78 for the
 // end cameras (one neighbour each) and 0.85 for the middle ones, errors above 2 mm 0.2-0.5 % of
 // the pixels (grazing views at the sides of the face and of the nose), depth where the truth is
@@ -336,7 +336,7 @@ TEST_F(StereoFaceTest, RejectsInvalidInput) {
   EXPECT_THROW(MatchStereoPair(rig_->cameras[1], above, images_[1], images_[1]), InvalidInput);
 }
 
-// Natural skin (issue 17): no make-up speckle, pores of 0.07-0.17 mm (a tenth of a pixel here),
+// Natural skin: no make-up speckle, pores of 0.07-0.17 mm (a tenth of a pixel here),
 // +-6 % mottled pigment, a subsurface-like softening, 2 grey levels of noise. At 640x480 almost
 // nothing is left for a 5 x 5 block at full resolution; the coarse-to-fine matching
 // (StereoOptions::pyramid_levels) finds the skin's low-frequency pigment and shading at a

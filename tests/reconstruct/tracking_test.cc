@@ -19,13 +19,13 @@
 #include <string>
 #include <vector>
 
-#include "capture/appearance.h"
 #include "capture/camera_rig.h"
-#include "capture/canonical_face.h"
-#include "capture/expressions.h"
 #include "capture/rig_renderer.h"
 #include "core/error.h"
 #include "core/geometry.h"
+#include "synth/appearance.h"
+#include "synth/canonical_face.h"
+#include "synth/expressions.h"
 
 namespace facecap {
 namespace {

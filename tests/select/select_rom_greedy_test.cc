@@ -14,14 +14,14 @@
 #include <random>
 #include <set>
 
-#include "animate/rbf.h"
-#include "capture/canonical_face.h"
-#include "capture/expressions.h"
-#include "capture/synth_session.h"
 #include "core/error.h"
 #include "core/landmarks_file.h"
 #include "core/mesh_io.h"
+#include "interpolate/rbf.h"
 #include "select/select_stage.h"
+#include "synth/canonical_face.h"
+#include "synth/expressions.h"
+#include "synth/synth_session.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {

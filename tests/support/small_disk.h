@@ -1,4 +1,4 @@
-// A full disk for the tests of facecap's writes (issue 16: a full disk truncated files and
+// A full disk for the tests of facecap's writes (a full disk truncated files and
 // facecap said "wrote"). SmallDisk mounts a tmpfs of a few megabytes where the machine allows
 // mounting (root, as in CI); FileSizeLimit makes every write past a size fail with EFBIG in
 // this process and the programs it starts (RLIMIT_FSIZE, SIGXFSZ ignored), which needs no

@@ -7,7 +7,7 @@
 #include <fstream>
 #include <string>
 
-#include "capture/synth_session.h"
+#include "synth/synth_session.h"
 
 namespace facecap::testing {
 
