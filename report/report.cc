@@ -492,81 +492,77 @@ std::vector<std::string> ReportInputs(const std::string& session_folder) {
   return files;
 }
 
-ReportSummary WriteSessionReport(const std::string& session_folder) {
-  const std::string session = fs::absolute(session_folder).lexically_normal().string();
-  RequireFolder(session, "session folder");
-  StagingFolder out(SessionPath(session, SessionFolder::kReport),
-                    OutputFolderOptions{"report", false, {}, false, ""});
-  Page page;
-  const std::string name = fs::path(session).filename().string();
+namespace {
 
-  // The run.
+// ---- the page's sections, in order ----
+
+// The run: what each stage wrote into the session, when it finished and its wall time.
+void RunSection(const std::string& session, const StagingFolder& out, Page& page) {
   page.Heading("run", "Stages");
-  {
-    std::vector<std::vector<std::string>> rows = {{"stage", "output", "finished", "seconds"}};
-    std::vector<std::string> labels;
-    std::vector<double> seconds;
-    for (const auto& [stage, folder] : StageFolders()) {
-      const auto fp = ReadJson(session + "/" + folder + "/.fingerprint");
-      if (fp && fp->contains("seconds") && (*fp)["seconds"].is_number()) {
-        labels.push_back(stage);
-        seconds.push_back((*fp)["seconds"].get<double>());
-      }
-      const bool present = fs::is_directory(session + "/" + folder);
-      rows.push_back({stage, folder + "/",
-                      fp        ? Escape(fp->value("finished", ""))
-                      : present ? "(run alone)"
-                                : "not run",
-                      fp ? Num(fp->value("seconds", 0.0), 1) : "-"});
+  std::vector<std::vector<std::string>> rows = {{"stage", "output", "finished", "seconds"}};
+  std::vector<std::string> labels;
+  std::vector<double> seconds;
+  for (const auto& [stage, folder] : StageFolders()) {
+    const auto fp = ReadJson(session + "/" + folder + "/.fingerprint");
+    if (fp && fp->contains("seconds") && (*fp)["seconds"].is_number()) {
+      labels.push_back(stage);
+      seconds.push_back((*fp)["seconds"].get<double>());
     }
-    page.Table(rows, "what each stage wrote into the session (seconds: wall time in facecap run)");
-    if (!labels.empty()) {
-      WritePng(out.File("stage_seconds.png"),
-               BarChart("wall time per stage in facecap run, s", labels, seconds, "s"));
-      page.Picture("stage_seconds.png", "wall time per stage (the table's seconds)");
-    }
+    const bool present = fs::is_directory(session + "/" + folder);
+    rows.push_back({stage, folder + "/",
+                    fp        ? Escape(fp->value("finished", ""))
+                    : present ? "(run alone)"
+                              : "not run",
+                    fp ? Num(fp->value("seconds", 0.0), 1) : "-"});
   }
+  page.Table(rows, "what each stage wrote into the session (seconds: wall time in facecap run)");
+  if (!labels.empty()) {
+    WritePng(out.File("stage_seconds.png"),
+             BarChart("wall time per stage in facecap run, s", labels, seconds, "s"));
+    page.Picture("stage_seconds.png", "wall time per stage (the table's seconds)");
+  }
+}
 
-  // The rig.
+// The rig: the camera layout from above, the cameras' figures and one frame of each camera.
+void RigSection(const std::string& session, const StagingFolder& out, Page& page) {
   page.Heading("rig", "Rig");
-  {
-    std::string rig_path = SessionPath(session, SessionFile::kRig),
-                which = "calibrated (capture/rig.yaml)";
-    if (!Exists(rig_path))
-      rig_path = SessionPath(session, SessionFile::kTruthRig),
-      which = "true (ground_truth/rig.yaml)";
-    if (Exists(rig_path)) {
-      try {
-        const CameraRig rig = ReadRigYaml(rig_path);
-        WritePng(out.File("rig.png"), RigTopView(rig));
-        page.Picture("rig.png", "camera layout, " + which);
-        std::vector<std::vector<std::string>> rows = {{"camera", "size px", "fx px", "fy px",
-                                                       "centre x mm", "y mm", "z mm", "k1",
-                                                       "reprojection RMS px"}};
-        for (const Camera& c : rig.cameras) {
-          const Eigen::Vector3d o = c.Center();
-          rows.push_back({Escape(c.name), std::to_string(c.width) + "x" + std::to_string(c.height),
-                          Num(c.K(0, 0), 1), Num(c.K(1, 1), 1), Num(o.x(), 1), Num(o.y(), 1),
-                          Num(o.z(), 1), Num(c.distortion(0), 4),
-                          c.reprojection_rms_px >= 0 ? Num(c.reprojection_rms_px) : "-"});
-        }
-        page.Table(rows, "cameras (" + which + ")");
-      } catch (const Error& e) {
-        page.Para("the rig could not be read: " + std::string(e.what()));
+  std::string rig_path = SessionPath(session, SessionFile::kRig),
+              which = "calibrated (capture/rig.yaml)";
+  if (!Exists(rig_path))
+    rig_path = SessionPath(session, SessionFile::kTruthRig), which = "true (ground_truth/rig.yaml)";
+  if (Exists(rig_path)) {
+    try {
+      const CameraRig rig = ReadRigYaml(rig_path);
+      WritePng(out.File("rig.png"), RigTopView(rig));
+      page.Picture("rig.png", "camera layout, " + which);
+      std::vector<std::vector<std::string>> rows = {{"camera", "size px", "fx px", "fy px",
+                                                     "centre x mm", "y mm", "z mm", "k1",
+                                                     "reprojection RMS px"}};
+      for (const Camera& c : rig.cameras) {
+        const Eigen::Vector3d o = c.Center();
+        rows.push_back({Escape(c.name), std::to_string(c.width) + "x" + std::to_string(c.height),
+                        Num(c.K(0, 0), 1), Num(c.K(1, 1), 1), Num(o.x(), 1), Num(o.y(), 1),
+                        Num(o.z(), 1), Num(c.distortion(0), 4),
+                        c.reprojection_rms_px >= 0 ? Num(c.reprojection_rms_px) : "-"});
       }
-    } else {
-      page.Missing(RelativePath(SessionFile::kRig), "facecap capture");
+      page.Table(rows, "cameras (" + which + ")");
+    } catch (const Error& e) {
+      page.Para("the rig could not be read: " + std::string(e.what()));
     }
-    std::string caption;
-    if (auto frames = CameraFrames(session, &caption)) {
-      WritePng(out.File("cameras.png"), *frames);
-      page.Picture("cameras.png", caption);
-    } else if (CopyPicture(session, RelativePath(SessionFile::kTruthCameras), out, "cameras.png")) {
-      page.Picture("cameras.png", "one frame of every camera (ground_truth/cameras.png)");
-    }
+  } else {
+    page.Missing(RelativePath(SessionFile::kRig), "facecap capture");
   }
+  std::string caption;
+  if (auto frames = CameraFrames(session, &caption)) {
+    WritePng(out.File("cameras.png"), *frames);
+    page.Picture("cameras.png", caption);
+  } else if (CopyPicture(session, RelativePath(SessionFile::kTruthCameras), out, "cameras.png")) {
+    page.Picture("cameras.png", "one frame of every camera (ground_truth/cameras.png)");
+  }
+}
 
-  // Capture.
+// Capture: each camera's synchronization and the calibration, with its pictures.
+void CaptureSection(const std::string& session, const StagingFolder& out, Page& page) {
   page.Heading("capture", "Capture: synchronization and calibration");
   if (const auto sync = ReadJson(SessionPath(session, SessionFile::kSync))) {
     page.Rows(At(*sync, "face.cameras"), {"name", "zero_frame", "score", "frames"},
@@ -612,8 +608,10 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
   } else if (fs::is_directory(SessionPath(session, SessionFolder::kCapture))) {
     page.Para("no calibration.json: the session gives its rig (calibration.rig), used as is.");
   }
+}
 
-  // Reconstruct.
+// Reconstruct: the reference frame's figures, the tracking, timings and pictures.
+void ReconstructSection(const std::string& session, const StagingFolder& out, Page& page) {
   page.Heading("reconstruct", "Reconstruction and tracking");
   if (const auto rec = ReadJson(SessionPath(session, SessionFile::kReconstructReport))) {
     page.Figures(*rec,
@@ -682,8 +680,12 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
   } else {
     page.Missing(RelativePath(SessionFile::kReconstructReport), "facecap reconstruct");
   }
+}
 
-  // Evaluation against the ground truth.
+// Evaluation against the ground truth: goals, the cameras, geometry and drift. Returns the
+// evaluation (the landmarks section aligns with it), or nothing when it did not run.
+std::optional<json> EvaluationSection(const std::string& session, const StagingFolder& out,
+                                      Page& page) {
   std::optional<json> eval =
       ReadJson(SessionPath(session, SessionFile::kEvaluateReconstructReport));
   if (eval) {
@@ -729,19 +731,23 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
     }
     page.AllFigures(*eval, RelativePath(SessionFile::kEvaluateReconstructReport));
   }
+  return eval;
+}
 
-  // The reference mesh and tracked frames, rendered (report/report_renders.h).
+// The reference mesh and tracked frames, rendered (report/report_renders.h).
+void MeshesSection(const std::string& session, const StagingFolder& out, Page& page) {
   page.Heading("meshes", "Meshes");
-  {
-    std::string note;
-    for (const ReportPicture& p : ReconstructionRenders(session, &note)) {
-      WritePng(out.File(p.file), p.image);
-      page.Picture(p.file, p.caption);
-    }
-    if (!note.empty()) page.Para(note);
+  std::string note;
+  for (const ReportPicture& p : ReconstructionRenders(session, &note)) {
+    WritePng(out.File(p.file), p.image);
+    page.Picture(p.file, p.caption);
   }
+  if (!note.empty()) page.Para(note);
+}
 
-  // Landmarks.
+// Landmarks: the scale, each landmark and, with the evaluation, the errors against the truth.
+void LandmarksSection(const std::string& session, const std::optional<json>& eval,
+                      const StagingFolder& out, Page& page) {
   page.Heading("landmarks", "Landmarks and scale");
   const auto lm = ReadJson(SessionPath(session, SessionFile::kLandmarks));
   if (const auto lr = ReadJson(SessionPath(session, SessionFile::kLandmarksReport))) {
@@ -818,8 +824,10 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
   } else {
     page.Missing(RelativePath(SessionFile::kLandmarksReport), "facecap landmarks");
   }
+}
 
-  // Selection.
+// Selection: the feature points' figures, the points by role and the selection picture.
+void SelectSection(const std::string& session, const StagingFolder& out, Page& page) {
   page.Heading("select", "Feature points");
   if (const auto sel = ReadJson(SessionPath(session, SessionFile::kSelectReport))) {
     std::vector<std::pair<std::string, std::string>> keys;
@@ -856,8 +864,10 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
   } else {
     page.Missing(RelativePath(SessionFile::kSelectReport), "facecap select");
   }
+}
 
-  // Animate: the weights, their fit and the dense sequence (animate/animate_stage.h).
+// Animate: the weights, their fit and the dense sequence (animate/animate_stage.h).
+void AnimateSection(const std::string& session, Page& page) {
   page.Heading("animate", "Animation from the feature points");
   if (const auto an = ReadJson(SessionPath(session, SessionFile::kAnimateReport))) {
     page.Figures(*an,
@@ -902,8 +912,10 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
   } else {
     page.Missing(RelativePath(SessionFile::kAnimateReport), "facecap animate");
   }
+}
 
-  // The evaluation of animate on the held-out performance (animate/evaluate_animate.h).
+// The evaluation of animate on the held-out performance (animate/evaluate_animate.h).
+void EvaluateAnimateSection(const std::string& session, const StagingFolder& out, Page& page) {
   if (const auto ea = ReadJson(SessionPath(session, SessionFile::kEvaluateAnimateReport))) {
     page.Heading("evaluate-animate", "Animation against the ground truth");
     page.Para("Trained on the true range of motion (" + Cell(At(*ea, "frames.training")) +
@@ -974,8 +986,10 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
     }
     page.AllFigures(*ea, RelativePath(SessionFile::kEvaluateAnimateReport));
   }
+}
 
-  // Export: what was written (export/export_stage.h).
+// Export: what was written (export/export_stage.h).
+void ExportSection(const std::string& session, Page& page) {
   page.Heading("export", "Export");
   if (fs::is_directory(SessionPath(session, SessionFolder::kExport))) {
     std::vector<std::vector<std::string>> rows = {{"file", "bytes"}};
@@ -1002,9 +1016,11 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
   } else {
     page.Missing(std::string(RelativePath(SessionFolder::kExport)) + "/", "facecap export");
   }
+}
 
-  // Retarget: the source and the target side by side, and retarget.json's figures
-  // (report/retarget_report.h, animate/retarget.h).
+// Retarget: the source and the target side by side, and retarget.json's figures
+// (report/retarget_report.h, animate/retarget.h).
+void RetargetSection(const std::string& session, const StagingFolder& out, Page& page) {
   if (const std::optional<json> rt = ReadJson(SessionPath(session, SessionFile::kRetargetReport))) {
     page.Heading("retarget", "Retarget");
     std::string caption;
@@ -1049,17 +1065,21 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
                   {"seconds.total", "seconds"}},
                  "SESSION/retarget/retarget.json");
   }
+}
 
-  // The config.
+// The config: session.yaml as resolved, folded away.
+void ConfigSection(const std::string& session, Page& page) {
   page.Heading("config", "Session config");
-  {
-    std::ifstream in(SessionPath(session, SessionFile::kSessionYaml));
-    std::stringstream text;
-    text << in.rdbuf();
-    page.Raw("<details><summary>session.yaml (resolved)</summary><pre>" + Escape(text.str()) +
-             "</pre></details>\n");
-  }
+  std::ifstream in(SessionPath(session, SessionFile::kSessionYaml));
+  std::stringstream text;
+  text << in.rdbuf();
+  page.Raw("<details><summary>session.yaml (resolved)</summary><pre>" + Escape(text.str()) +
+           "</pre></details>\n");
+}
 
+// The page itself: writes index.html, commits the report folder and sums up the page.
+ReportSummary WritePage(const std::string& session, StagingFolder& out, const Page& page) {
+  const std::string name = fs::path(session).filename().string();
   const std::string html =
       page.Html("facecap session " + name, "generated " + UtcNow() + " from " + session);
   WriteTextAtomically(out.File(FileName(SessionFile::kReportPage)), html);
@@ -1069,6 +1089,31 @@ ReportSummary WriteSessionReport(const std::string& session_folder) {
   s.images = page.images();
   s.tables = page.tables();
   return s;
+}
+
+}  // namespace
+
+ReportSummary WriteSessionReport(const std::string& session_folder) {
+  const std::string session = fs::absolute(session_folder).lexically_normal().string();
+  RequireFolder(session, "session folder");
+  StagingFolder out(SessionPath(session, SessionFolder::kReport),
+                    OutputFolderOptions{"report", false, {}, false, ""});
+  Page page;
+
+  RunSection(session, out, page);
+  RigSection(session, out, page);
+  CaptureSection(session, out, page);
+  ReconstructSection(session, out, page);
+  const std::optional<json> eval = EvaluationSection(session, out, page);
+  MeshesSection(session, out, page);
+  LandmarksSection(session, eval, out, page);
+  SelectSection(session, out, page);
+  AnimateSection(session, page);
+  EvaluateAnimateSection(session, out, page);
+  ExportSection(session, page);
+  RetargetSection(session, out, page);
+  ConfigSection(session, page);
+  return WritePage(session, out, page);
 }
 
 }  // namespace facecap
