@@ -791,28 +791,28 @@ RetargetResult RunRetarget(const RetargetJob& job) {
   WriteSequencePc2(out.File(FileName(SessionFile::kTargetCache)), result.sequence);
   const GlbStats glb = WriteGlb(out.File("target.glb"), result.sequence, mm_per_unit, fps, job.glb);
   {
-    nlohmann::json doc;
-    doc["requested"] = static_cast<int>(result.target_feature_vertices.size());
-    doc["strategy"] = "retarget";
-    doc["source_strategy"] = source.feature_points.strategy;
-    doc["mm_per_unit"] = mm_per_unit;
-    doc["points"] = nlohmann::json::array();
+    FeaturePointsFile file;
+    file.requested = static_cast<int>(result.target_feature_vertices.size());
+    file.strategy = "retarget";
+    file.source_strategy = source.feature_points.strategy;
+    file.mm_per_unit = mm_per_unit;
     const PositionsD rest = MeshPositions(target.mesh);
     std::map<int, const FeaturePointEntry*> by_vertex;
     for (const FeaturePointEntry& e : source.feature_points.points) by_vertex[e.vertex] = &e;
     for (size_t i = 0; i < result.target_feature_vertices.size(); ++i) {
       const int t = result.target_feature_vertices[i];
       const FeaturePointEntry& e = *by_vertex.at(result.source_feature_vertices[i]);
-      nlohmann::json p = {{"vertex", t},
-                          {"role", e.role},
-                          {"segment", e.segment},
-                          {"source_vertex", e.vertex},
-                          {"scale", result.feature_scale[i]},
-                          {"position", Vec(Row(rest, t))}};
-      if (!e.name.empty()) p["name"] = e.name;
-      doc["points"].push_back(p);
+      FeaturePointEntry p;
+      p.vertex = t;
+      p.role = e.role;
+      p.segment = e.segment;
+      p.source_vertex = e.vertex;
+      p.scale = result.feature_scale[i];
+      p.name = e.name;
+      p.position = Row(rest, t);
+      file.points.push_back(p);
     }
-    WriteTextAtomically(out.File(FileName(SessionFile::kFeaturePoints)), doc.dump(1) + "\n");
+    WriteFeaturePoints(out.File(FileName(SessionFile::kFeaturePoints)), file);
   }
   {
     nlohmann::json j;

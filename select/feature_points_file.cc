@@ -8,6 +8,7 @@
 #include <set>
 
 #include "core/error.h"
+#include "core/files.h"
 #include "core/json_file.h"
 
 namespace facecap {
@@ -66,6 +67,40 @@ FeaturePointsFile ReadFeaturePoints(const std::string& path) {
     ++index;
   }
   return file;
+}
+
+void WriteFeaturePoints(const std::string& path, const FeaturePointsFile& file) {
+  nlohmann::json doc;
+  if (file.requested) doc["requested"] = *file.requested;
+  doc["strategy"] = file.strategy;
+  if (file.quota) doc["quota"] = *file.quota;
+  if (file.source_strategy) doc["source_strategy"] = *file.source_strategy;
+  doc["mm_per_unit"] = file.mm_per_unit;
+  doc["points"] = nlohmann::json::array();
+  for (const FeaturePointEntry& p : file.points) {
+    nlohmann::json e;
+    e["vertex"] = p.vertex;
+    e["role"] = p.role;
+    e["segment"] = p.segment;
+    if (p.source_vertex) e["source_vertex"] = *p.source_vertex;
+    if (p.scale) e["scale"] = *p.scale;
+    if (!p.name.empty()) e["name"] = p.name;
+    if (p.position) e["position"] = {p.position->x(), p.position->y(), p.position->z()};
+    doc["points"].push_back(e);
+  }
+  if (file.segments) {
+    doc["segments"] = nlohmann::json::array();
+    for (const FeaturePointSegment& s : *file.segments) {
+      doc["segments"].push_back({{"segment", s.segment},
+                                 {"class", s.hk_class},
+                                 {"area_mm2", s.area_mm2},
+                                 {"weight", s.weight},
+                                 {"vertices", s.vertices},
+                                 {"landmarks", s.landmarks},
+                                 {"quota", s.quota}});
+    }
+  }
+  WriteTextAtomically(path, doc.dump(1) + "\n");
 }
 
 std::vector<std::string> FeaturePointLabels(const FeaturePointsFile& points) {

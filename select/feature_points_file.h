@@ -1,5 +1,6 @@
-// select/feature_points.json as `facecap select` writes it (select/select_stage.cc), read back
-// by the stages after selection (export, animate):
+// feature_points.json: its reader and its writer. `facecap select` writes it
+// (select/select_stage.cc) and `facecap retarget` writes one for the target face; the stages
+// after selection (export, animate, retarget) read it back. docs/formats.md has every field:
 //   {"requested": N, "strategy": "paper", "quota": "area", "mm_per_unit": 1.0,
 //    "points": [{"vertex": 133, "role": "landmark", "segment": 4, "name": "endocanthion_left",
 //                "position": [x, y, z]}, ...], "segments": [...]}
@@ -22,17 +23,43 @@ struct FeaturePointEntry {
   // The vertex's position where the selection found it (its sequence's first frame, in the
   // sequence's units), when the file has one.
   std::optional<Eigen::Vector3d> position;
+  // Written by `facecap retarget` (not read back): the source session's vertex of the point and
+  // the scale of its motion on the target.
+  std::optional<int> source_vertex;
+  std::optional<double> scale;
+};
+
+// One segment of the selection and its quota (SegmentQuota of select/selection.h, in mm^2).
+struct FeaturePointSegment {
+  int segment = -1;
+  std::string hk_class;  // "peak", "pit", ... (HkClass)
+  double area_mm2 = 0;
+  double weight = 0;
+  int vertices = 0;
+  int landmarks = 0;
+  int quota = 0;
 };
 
 struct FeaturePointsFile {
   double mm_per_unit = 1.0;  // 1 when the file has none
   std::string strategy;
   std::vector<FeaturePointEntry> points;
+  // Written where set, not read back: the number of points asked for, the quota mode, the
+  // source's strategy (retarget) and the segments with their quotas (select).
+  std::optional<int> requested;
+  std::optional<std::string> quota;
+  std::optional<std::string> source_strategy;
+  std::optional<std::vector<FeaturePointSegment>> segments;
 };
 
 // Throws IoError (missing, unreadable) or InvalidInput (bad JSON, no "points", an entry without
 // an integer "vertex" >= 0, a vertex listed twice), naming the file and the entry.
 FeaturePointsFile ReadFeaturePoints(const std::string& path);
+
+// Writes `file` to `path` atomically (JSON, one space of indent): every point's vertex, role,
+// segment, and its name, position, source_vertex and scale where set; the file's strategy and
+// mm_per_unit, and its optional members where set. Throws IoError when the write fails.
+void WriteFeaturePoints(const std::string& path, const FeaturePointsFile& file);
 
 // Checks that the points belong to `sequence`: every vertex exists, and where the file records a
 // position, the vertex comes within `max_offset` (sequence units) of it in some frame (the

@@ -16,6 +16,7 @@
 #include "core/mesh_io.h"
 #include "core/output_folder.h"
 #include "core/session_layout.h"
+#include "select/feature_points_file.h"
 #include "select/motion.h"
 #include "select/selection_picture.h"
 
@@ -208,38 +209,31 @@ SelectResult ComputeSelection(const SelectJob& job) {
 
 namespace {
 
-json SelectionJson(const SelectJob& job, const SelectResult& r, const PositionsD& frame0) {
-  json doc;
-  doc["requested"] = job.selection.num_points;
-  doc["strategy"] = ToString(job.selection.strategy);
-  doc["quota"] = ToString(job.selection.quota);
-  doc["mm_per_unit"] = r.mm_per_unit;
-  doc["points"] = json::array();
+// feature_points.json's content (select/feature_points_file.h): the points with their
+// positions in the first frame, the segments with their quotas in mm^2.
+FeaturePointsFile SelectionFile(const SelectJob& job, const SelectResult& r,
+                                const PositionsD& frame0) {
+  FeaturePointsFile file;
+  file.requested = job.selection.num_points;
+  file.strategy = ToString(job.selection.strategy);
+  file.quota = ToString(job.selection.quota);
+  file.mm_per_unit = r.mm_per_unit;
   for (const auto& p : r.selection.points) {
-    json e;
-    e["vertex"] = p.vertex;
-    e["role"] = ToString(p.role);
-    e["segment"] = p.segment;
-    if (!p.name.empty()) e["name"] = p.name;
-    e["position"] = {frame0(p.vertex, 0), frame0(p.vertex, 1), frame0(p.vertex, 2)};
-    doc["points"].push_back(e);
+    FeaturePointEntry e;
+    e.vertex = p.vertex;
+    e.role = ToString(p.role);
+    e.segment = p.segment;
+    e.name = p.name;
+    e.position = Eigen::Vector3d(frame0(p.vertex, 0), frame0(p.vertex, 1), frame0(p.vertex, 2));
+    file.points.push_back(e);
   }
-  doc["segments"] = json::array();
+  file.segments.emplace();
   const double mm2 = r.mm_per_unit * r.mm_per_unit;
   for (const auto& q : r.selection.quotas) {
-    doc["segments"].push_back({{"segment", q.segment},
-                               {"class", ToString(HkClass(r.segments.segment_class[q.segment]))},
-                               {"area_mm2", q.area * mm2},
-                               {"weight", q.weight},
-                               {"vertices", q.vertices},
-                               {"landmarks", q.landmarks},
-                               {"quota", q.quota}});
+    file.segments->push_back({q.segment, ToString(HkClass(r.segments.segment_class[q.segment])),
+                              q.area * mm2, q.weight, q.vertices, q.landmarks, q.quota});
   }
-  return doc;
-}
-
-void WriteJson(const std::string& path, const json& doc) {
-  WriteTextAtomically(path, doc.dump(1) + "\n");
+  return file;
 }
 
 std::vector<float> ToVector(const Eigen::VectorXf& x) {
@@ -274,8 +268,8 @@ SelectResult RunSelectJob(const SelectJob& job_in) {
   const Mesh mesh = sequence.FrameMesh(0);
   const PositionsD frame0 = sequence.Frame(0).cast<double>();
 
-  WriteJson(job.out_dir + "/" + FileName(SessionFile::kFeaturePoints),
-            SelectionJson(job, r, frame0));
+  const std::string points_path = job.out_dir + "/" + FileName(SessionFile::kFeaturePoints);
+  WriteFeaturePoints(points_path, SelectionFile(job, r, frame0));
 
   VertexProperties curvature;
   curvature.AddFloat("H", ToVector(r.analysis.frame0.H));
@@ -350,7 +344,8 @@ SelectResult RunSelectJob(const SelectJob& job_in) {
   report["timings_s"] = {{"read", r.seconds_read}, {"analysis", r.seconds_analysis},
                          {"refine", r.seconds_refine}, {"select", r.seconds_select},
                          {"write", r.seconds_write}};
-  report["segments"] = SelectionJson(job, r, frame0)["segments"];
+  // The segments as feature_points.json has them (one writer: select/feature_points_file.h).
+  report["segments"] = ReadJsonFile(points_path, "feature points")["segments"];
   WriteJsonWithTimings(job.out_dir + "/" + FileName(SessionFile::kSelectReport), report, 1);
   staging.Commit();
   return r;
