@@ -6,9 +6,12 @@ add_library(facecap_synth
   appearance.cc
   calibration_trajectory.cc
   canonical_face.cc
+  expression_fields.cc
+  expression_geometry.cc
   expressions.cc
   synth_session.cc
   target_face.cc
+  timelines.cc
 )
 target_include_directories(facecap_synth PUBLIC ${PROJECT_SOURCE_DIR})
 # Where to look for node_modules/@mediapipe/face_mesh (installed by scripts/setup.sh).
