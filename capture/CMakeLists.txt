@@ -14,6 +14,7 @@ add_library(facecap_capture
   session.cc
   shading.cc
   sync.cc
+  triangulation.cc
   video.cc
 )
 target_include_directories(facecap_capture PUBLIC ${PROJECT_SOURCE_DIR})

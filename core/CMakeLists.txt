@@ -21,6 +21,7 @@ add_library(facecap_core
   session_layout.cc
   session_lock.cc
   stats.cc
+  surface_locator.cc
   synthetic_surfaces.cc
   yaml_config.cc
 )

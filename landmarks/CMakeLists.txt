@@ -13,5 +13,5 @@ add_library(facecap_landmarks
 )
 target_include_directories(facecap_landmarks PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facecap_landmarks
-  PUBLIC facecap_core facecap_capture facecap_reconstruct
+  PUBLIC facecap_core facecap_capture
   PRIVATE dlib::dlib TBB::tbb nlohmann_json::nlohmann_json facecap_warnings)

@@ -23,7 +23,7 @@
 #include "core/output_folder.h"
 #include "core/sequence.h"
 #include "core/session_layout.h"
-#include "reconstruct/register.h"
+#include "core/surface_locator.h"
 
 namespace facecap {
 

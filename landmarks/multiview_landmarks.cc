@@ -6,9 +6,9 @@
 #include <memory>
 
 #include "core/error.h"
-#include "core/stats.h"
 #include "core/log.h"
-#include "reconstruct/register.h"
+#include "core/stats.h"
+#include "core/surface_locator.h"
 
 namespace facecap {
 

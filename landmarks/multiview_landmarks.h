@@ -2,10 +2,10 @@
 // onto a tracked mesh sequence (one topology).
 //
 // Per frame and landmark: the detections' pixels (face_detector.h) are triangulated across the
-// views with reconstruct/tracking.h's TriangulatePoint (DLT on undistorted coordinates, then
+// views with capture/triangulation.h's TriangulatePoint (DLT on undistorted coordinates, then
 // Gauss-Newton on the distorted pixel residuals; the worst view is dropped while its residual
 // exceeds max_residual_px), and the point is snapped onto that frame's mesh (the nearest surface
-// point, reconstruct/register.h SurfaceLocator; optionally refined to the surface point that
+// point, core/surface_locator.h; optionally refined to the surface point that
 // best fits the detections, see fit_on_surface). Because the sequence is in correspondence, the
 // surface point (triangle, barycentric coordinates) carries over to the reference frame 0: every
 // frame gives an estimate of the same material point, and the estimates should coincide (the
@@ -28,9 +28,9 @@
 #include <vector>
 
 #include "capture/camera_rig.h"
+#include "capture/triangulation.h"
 #include "core/sequence.h"
 #include "landmarks/face_detector.h"
-#include "reconstruct/tracking.h"
 
 namespace facecap {
 

@@ -25,7 +25,7 @@
 #include "core/render.h"
 #include "core/sequence.h"
 #include "core/session_layout.h"
-#include "reconstruct/register.h"
+#include "core/surface_locator.h"
 
 namespace facecap {
 

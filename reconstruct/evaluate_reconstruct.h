@@ -39,7 +39,7 @@
 //              length error (%, mean of fx and fy), principal point error (px), sync error
 //   geometry   per vertex of the reference mesh and of every tracked frame, the distance to the
 //              true surface of the corresponding true frame (exact closest point on the
-//              triangles, reconstruct/register.h SurfaceLocator); signed along the true
+//              triangles, core/surface_locator.h); signed along the true
 //              triangle's normal (+ = outside the skin) for the mean and the picture
 //   refit      the reference geometry once more after the rigid transform that best fits the
 //              (aligned) reference mesh onto the true surface (point-to-point ICP over the
