@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
+#include <utility>
 
 #include "core/error.h"
 #include "core/files.h"
@@ -169,23 +170,36 @@ void RetargetOptions::Check() const {
   cut_options.Check();
 }
 
-RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& target,
-                        const RetargetOptions& options) {
-  options.Check();
-  const Stopwatch total;
-  Stopwatch watch;
-  RetargetResult result;
-  result.landmarks_origin = target.landmarks_origin;
-  result.nonrigid_icp = options.nonrigid_icp;
+namespace {
+
+// The two neutrals, the landmarks each face names (name -> vertex) and the ones both name.
+struct Faces {
+  PositionsD source_rest;  // source frame 0
+  PositionsD target_rest;  // the target mesh
+  std::map<std::string, int> source_lm, target_lm;
+  std::vector<std::string> common;  // named by both faces, in name order
+  PositionsD lm_source, lm_target;  // the common landmarks on either neutral, one a row
+  double target_en = 0;             // the target's intercanthal width
+  Eigen::Vector3d SourceAt(const std::string& n) const {
+    return Row(source_rest, source_lm.at(n));
+  }
+  Eigen::Vector3d TargetAt(const std::string& n) const {
+    return Row(target_rest, target_lm.at(n));
+  }
+};
+
+// Checks both faces' landmarks (in the topology, the required ones named) and pairs the common.
+Faces MatchLandmarks(const RetargetSource& source, const RetargetTarget& target) {
   const MeshSequence& seq = source.sequence;
-  if (seq.num_frames() < 1) throw InvalidInput("retarget: the source sequence has no frames");
-  const PositionsD source_rest = seq.Frame(0).cast<double>();
-  const PositionsD target_rest = MeshPositions(target.mesh);
+  Faces faces;
+  faces.source_rest = seq.Frame(0).cast<double>();
+  faces.target_rest = MeshPositions(target.mesh);
   const int nv_source = seq.num_vertices();
-  const int nv_target = static_cast<int>(target_rest.rows());
+  const int nv_target = static_cast<int>(faces.target_rest.rows());
 
   // Landmarks: what both name, with the required ones on both sides.
-  std::map<std::string, int> source_lm, target_lm;
+  std::map<std::string, int>& source_lm = faces.source_lm;
+  std::map<std::string, int>& target_lm = faces.target_lm;
   for (const Landmark& l : source.landmarks.landmarks) {
     if (l.vertex < 0 || l.vertex >= nv_source) {
       throw InvalidInput("retarget: source landmark " + l.name + " has vertex " +
@@ -216,58 +230,77 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
     }
   }
   for (const auto& [name, v] : source_lm) {
-    if (target_lm.count(name)) result.common_landmarks.push_back(name);
+    if (target_lm.count(name)) faces.common.push_back(name);
   }
-  const int nl = static_cast<int>(result.common_landmarks.size());
-  PositionsD lm_source(nl, 3), lm_target(nl, 3);
+  const int nl = static_cast<int>(faces.common.size());
+  faces.lm_source.resize(nl, 3);
+  faces.lm_target.resize(nl, 3);
   for (int i = 0; i < nl; ++i) {
-    lm_source.row(i) = source_rest.row(source_lm[result.common_landmarks[i]]);
-    lm_target.row(i) = target_rest.row(target_lm[result.common_landmarks[i]]);
+    faces.lm_source.row(i) = faces.source_rest.row(source_lm[faces.common[i]]);
+    faces.lm_target.row(i) = faces.target_rest.row(target_lm[faces.common[i]]);
   }
-  auto source_at = [&](const std::string& n) { return Row(source_rest, source_lm.at(n)); };
-  auto target_at = [&](const std::string& n) { return Row(target_rest, target_lm.at(n)); };
+  faces.target_en =
+      (faces.TargetAt("endocanthion_left") - faces.TargetAt("endocanthion_right")).norm();
+  return faces;
+}
 
-  // 1. Correspondence: similarity, then the thin-plate spline on what is left.
-  const Similarity similarity = FitSimilarity(lm_source, lm_target);
-  result.face_scale = similarity.scale;
+// The landmark warp of the source neutral onto the target.
+struct Warp {
+  Similarity similarity;
+  PositionsD warped;  // every source vertex, target units
+};
+
+// Fits the similarity (and with 5 or more common landmarks the thin-plate spline) and warps.
+Warp WarpSource(const Faces& faces, int nv_source, const RetargetOptions& options,
+                RetargetResult* result) {
+  const int nl = static_cast<int>(faces.common.size());
+  const Similarity similarity = FitSimilarity(faces.lm_source, faces.lm_target);
+  result->face_scale = similarity.scale;
   PositionsD lm_similar(nl, 3);
   double ss = 0.0;
   for (int i = 0; i < nl; ++i) {
-    lm_similar.row(i) = similarity.Apply(Row(lm_source, i)).transpose();
-    ss += (lm_similar.row(i) - lm_target.row(i)).squaredNorm();
+    lm_similar.row(i) = similarity.Apply(Row(faces.lm_source, i)).transpose();
+    ss += (lm_similar.row(i) - faces.lm_target.row(i)).squaredNorm();
   }
-  result.similarity_rms = std::sqrt(ss / nl);
+  result->similarity_rms = std::sqrt(ss / nl);
   ThinPlate tps;
-  if (nl >= 5) tps.Fit(lm_similar, lm_target, options.tps_regularization);
+  if (nl >= 5) tps.Fit(lm_similar, faces.lm_target, options.tps_regularization);
   PositionsD warped(nv_source, 3);
   tbb::parallel_for(0, nv_source, [&](int v) {
-    warped.row(v) = tps.Apply(similarity.Apply(Row(source_rest, v))).transpose();
+    warped.row(v) = tps.Apply(similarity.Apply(Row(faces.source_rest, v))).transpose();
   });
-  LogInfo("retarget: " + std::to_string(nl) + " common landmarks (" +
-          Names(result.common_landmarks) + "), face scale " + FormatFixed(similarity.scale, 3) +
-          ", similarity residual " + FormatFixed(result.similarity_rms, 2) +
+  LogInfo("retarget: " + std::to_string(nl) + " common landmarks (" + Names(faces.common) +
+          "), face scale " + FormatFixed(similarity.scale, 3) + ", similarity residual " +
+          FormatFixed(result->similarity_rms, 2) +
           (tps.active ? ", thin-plate spline on top" : ", no thin-plate spline (fewer than 5)"));
-  const double target_en =
-      (target_at("endocanthion_left") - target_at("endocanthion_right")).norm();
-  if (options.nonrigid_icp) {
-    NonrigidIcpOptions icp;
-    icp.rigid_iterations = 0;
-    const double mm_per_unit = target.landmarks.mm_per_unit.value_or(1.0);
-    icp.mm_per_unit = mm_per_unit;
-    icp.max_distance_mm = options.max_projection * target_en * mm_per_unit;
-    std::vector<RegistrationLandmark> pins;
-    for (int i = 0; i < nl; ++i) {
-      pins.push_back({source_lm[result.common_landmarks[i]], Row(lm_target, i)});
-    }
-    Mesh topology = seq.topology();
-    const NonrigidIcpResult r = RegisterNonrigid(topology, warped, target.mesh, icp, pins);
-    warped = r.positions;
-    result.icp_rms = r.rms_distance_mm / mm_per_unit;
-  }
+  return {similarity, std::move(warped)};
+}
 
-  const Triangles target_triangles = MeshTriangles(target.mesh);
-  const SurfaceLocator locator(target_triangles, target_rest);
-  const double max_projection = options.max_projection * target_en;
+// Refines the warped source onto the target surface by non-rigid ICP, the common landmarks pinned.
+void RefineWarp(const MeshSequence& seq, const RetargetTarget& target, const Faces& faces,
+                const RetargetOptions& options, PositionsD* warped, RetargetResult* result) {
+  NonrigidIcpOptions icp;
+  icp.rigid_iterations = 0;
+  const double mm_per_unit = target.landmarks.mm_per_unit.value_or(1.0);
+  icp.mm_per_unit = mm_per_unit;
+  icp.max_distance_mm = options.max_projection * faces.target_en * mm_per_unit;
+  std::vector<RegistrationLandmark> pins;
+  const int nl = static_cast<int>(faces.common.size());
+  for (int i = 0; i < nl; ++i) {
+    pins.push_back({faces.source_lm.at(faces.common[i]), Row(faces.lm_target, i)});
+  }
+  Mesh topology = seq.topology();
+  const NonrigidIcpResult r = RegisterNonrigid(topology, *warped, target.mesh, icp, pins);
+  *warped = r.positions;
+  result->icp_rms = r.rms_distance_mm / mm_per_unit;
+}
+
+// Lands each feature point on a target vertex (into result), or drops it; throws under 4 left.
+void ProjectFeaturePoints(const RetargetSource& source, const Faces& faces,
+                          const Triangles& target_triangles, const PositionsD& warped,
+                          double max_projection, RetargetResult* result) {
+  const int nv_source = source.sequence.num_vertices();
+  const SurfaceLocator locator(target_triangles, faces.target_rest);
   std::set<int> taken;
   double proj_ss = 0.0, snap_ss = 0.0;
   for (const FeaturePointEntry& e : source.feature_points.points) {
@@ -279,24 +312,24 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
     const Eigen::Vector3d p = Row(warped, e.vertex);
     const SurfaceLocator::Hit hit = locator.Closest(p);
     if (hit.distance > max_projection) {
-      ++result.dropped_features;
+      ++result->dropped_features;
       continue;
     }
     int corner = 0;
     hit.barycentric.maxCoeff(&corner);
     const int t = target_triangles(hit.triangle, corner);
     if (!taken.insert(t).second) {
-      ++result.dropped_features;
+      ++result->dropped_features;
       continue;
     }
-    result.source_feature_vertices.push_back(e.vertex);
-    result.target_feature_vertices.push_back(t);
-    result.feature_names.push_back(e.role == "landmark" ? e.name : "");
+    result->source_feature_vertices.push_back(e.vertex);
+    result->target_feature_vertices.push_back(t);
+    result->feature_names.push_back(e.role == "landmark" ? e.name : "");
     proj_ss += hit.distance * hit.distance;
-    result.projection_max = std::max(result.projection_max, hit.distance);
-    snap_ss += (Row(target_rest, t) - hit.point).squaredNorm();
+    result->projection_max = std::max(result->projection_max, hit.distance);
+    snap_ss += (Row(faces.target_rest, t) - hit.point).squaredNorm();
   }
-  const int nf = static_cast<int>(result.target_feature_vertices.size());
+  const int nf = static_cast<int>(result->target_feature_vertices.size());
   if (nf < 4) {
     throw InvalidInput("retarget: only " + std::to_string(nf) + " of " +
                        std::to_string(source.feature_points.points.size()) +
@@ -304,12 +337,19 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
                        "lies farther than max_projection from its surface): the landmarks do not "
                        "describe the same face");
   }
-  result.projection_rms = std::sqrt(proj_ss / nf);
-  result.snap_rms = std::sqrt(snap_ss / nf);
-  result.seconds_correspondence = watch.Seconds();
+  result->projection_rms = std::sqrt(proj_ss / nf);
+  result->snap_rms = std::sqrt(snap_ss / nf);
+}
 
-  // Ratios.
-  watch = Stopwatch();
+// The regions' anthropometric ratios, target / source.
+struct Ratios {
+  RetargetRatio eyes, mouth, nose, face;
+};
+
+// Measures each region on both faces (the face's ratio where a face lacks its landmarks).
+Ratios FindRatios(const Faces& faces, const Similarity& similarity) {
+  const std::map<std::string, int>& source_lm = faces.source_lm;
+  const std::map<std::string, int>& target_lm = faces.target_lm;
   auto ratio_of = [&](const std::string& region, const std::string& a, const std::string& b,
                       bool midpoint_of_corners) -> RetargetRatio {
     RetargetRatio r;
@@ -317,11 +357,11 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
     if (midpoint_of_corners) {
       r.measure = a + "-midpoint(endocanthia)";
       const Eigen::Vector3d ms =
-          0.5 * (source_at("endocanthion_left") + source_at("endocanthion_right"));
+          0.5 * (faces.SourceAt("endocanthion_left") + faces.SourceAt("endocanthion_right"));
       const Eigen::Vector3d mt =
-          0.5 * (target_at("endocanthion_left") + target_at("endocanthion_right"));
-      r.source = (source_at(a) - ms).norm();
-      r.target = (target_at(a) - mt).norm();
+          0.5 * (faces.TargetAt("endocanthion_left") + faces.TargetAt("endocanthion_right"));
+      r.source = (faces.SourceAt(a) - ms).norm();
+      r.target = (faces.TargetAt(a) - mt).norm();
     } else {
       r.measure = a + "-" + b;
       if (!source_lm.count(a) || !source_lm.count(b) || !target_lm.count(a) ||
@@ -330,8 +370,8 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
         r.ratio = similarity.scale;
         return r;
       }
-      r.source = (source_at(a) - source_at(b)).norm();
-      r.target = (target_at(a) - target_at(b)).norm();
+      r.source = (faces.SourceAt(a) - faces.SourceAt(b)).norm();
+      r.target = (faces.TargetAt(a) - faces.TargetAt(b)).norm();
     }
     r.ratio = r.target / r.source;
     return r;
@@ -349,37 +389,52 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
   face.region = "face";
   face.measure = "similarity scale over the common landmarks";
   face.ratio = similarity.scale;
-  result.ratios = {eyes, mouth, nose, face};
+  return {eyes, mouth, nose, face};
+}
 
+// The regions' bumps on the target's neutral, each with its ratio.
+Regions FindRegions(const Faces& faces, const Ratios& ratios, const RetargetOptions& options) {
+  const std::map<std::string, int>& target_lm = faces.target_lm;
+  const double target_en = faces.target_en;
   Regions regions;
-  regions.face = face.ratio;
+  regions.face = ratios.face.ratio;
   for (const char* side : {"left", "right"}) {
-    const Eigen::Vector3d en = target_at(std::string("endocanthion_") + side);
+    const Eigen::Vector3d en = faces.TargetAt(std::string("endocanthion_") + side);
     const std::string ex = std::string("exocanthion_") + side;
     const Eigen::Vector3d mid =
-        0.5 * (target_at("endocanthion_left") + target_at("endocanthion_right"));
+        0.5 * (faces.TargetAt("endocanthion_left") + faces.TargetAt("endocanthion_right"));
     const Eigen::Vector3d centre =
-        target_lm.count(ex) ? Eigen::Vector3d(0.5 * (en + target_at(ex)))
+        target_lm.count(ex) ? Eigen::Vector3d(0.5 * (en + faces.TargetAt(ex)))
                             : Eigen::Vector3d(en + 0.7 * (en - mid));
-    regions.bumps.push_back(
-        {centre, options.eye_inner * target_en, options.eye_outer * target_en, eyes.ratio, "eyes"});
+    regions.bumps.push_back({centre, options.eye_inner * target_en, options.eye_outer * target_en,
+                             ratios.eyes.ratio, "eyes"});
   }
   if (target_lm.count("cheilion_left") && target_lm.count("cheilion_right")) {
-    const double width = (target_at("cheilion_left") - target_at("cheilion_right")).norm();
-    regions.bumps.push_back({0.5 * (target_at("cheilion_left") + target_at("cheilion_right")),
-                             options.mouth_inner * width, options.mouth_outer * width,
-                             mouth.ratio, "mouth"});
+    const double width =
+        (faces.TargetAt("cheilion_left") - faces.TargetAt("cheilion_right")).norm();
+    regions.bumps.push_back(
+        {0.5 * (faces.TargetAt("cheilion_left") + faces.TargetAt("cheilion_right")),
+         options.mouth_inner * width, options.mouth_outer * width, ratios.mouth.ratio, "mouth"});
   }
-  regions.bumps.push_back({target_at("pronasale"), options.nose_inner * target_en,
-                           options.nose_outer * target_en, nose.ratio, "nose"});
+  regions.bumps.push_back({faces.TargetAt("pronasale"), options.nose_inner * target_en,
+                           options.nose_outer * target_en, ratios.nose.ratio, "nose"});
+  return regions;
+}
 
-  // The lids' axes: per eye, the rotation taking the source's palpebrale inferius -> superius
-  // direction (after the landmark rotation) onto the target's, faded out with the eye's bump.
-  struct LidTurn {
-    Eigen::Vector3d centre;
-    double inner, outer;
-    Eigen::Quaterniond turn;
-  };
+// The lids' axes: per eye, the rotation taking the source's palpebrale inferius -> superius
+// direction (after the landmark rotation) onto the target's, faded out with the eye's bump.
+struct LidTurn {
+  Eigen::Vector3d centre;
+  double inner, outer;
+  Eigen::Quaterniond turn;
+};
+
+// The lid turn of each eye whose lid landmarks both faces name (with align_lids; into result).
+std::vector<LidTurn> FindLidTurns(const Faces& faces, const Similarity& similarity,
+                                  const Regions& regions, const RetargetOptions& options,
+                                  RetargetResult* result) {
+  const std::map<std::string, int>& source_lm = faces.source_lm;
+  const std::map<std::string, int>& target_lm = faces.target_lm;
   std::vector<LidTurn> lid_turns;
   if (options.align_lids) {
     for (const char* side : {"left", "right"}) {
@@ -389,55 +444,104 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
           !target_lm.count(inf)) {
         continue;
       }
-      const Eigen::Vector3d us = similarity.rotation * (source_at(sup) - source_at(inf));
-      const Eigen::Vector3d ut = target_at(sup) - target_at(inf);
+      const Eigen::Vector3d us =
+          similarity.rotation * (faces.SourceAt(sup) - faces.SourceAt(inf));
+      const Eigen::Vector3d ut = faces.TargetAt(sup) - faces.TargetAt(inf);
       if (us.norm() <= 0.0 || ut.norm() <= 0.0) continue;
       const Regions::Bumped& eye = regions.bumps[side == std::string("left") ? 0 : 1];
       lid_turns.push_back({eye.centre, eye.inner, eye.outer,
                            Eigen::Quaterniond::FromTwoVectors(us, ut)});
-      result.lid_turn_degrees.push_back(
+      result->lid_turn_degrees.push_back(
           Eigen::AngleAxisd(lid_turns.back().turn).angle() * 180.0 / M_PI);
     }
   }
+  return lid_turns;
+}
+
+// How a displacement at a target point is carried over from the source.
+struct Transfer {
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  // the landmark rotation
+  Regions regions;
+  std::vector<LidTurn> lid_turns;
   // Region scale times the lids' turn times the landmark rotation, at a target point.
-  auto transfer_at = [&](const Eigen::Vector3d& p) -> Eigen::Matrix3d {
+  Eigen::Matrix3d At(const Eigen::Vector3d& p) const {
     Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
     for (const LidTurn& l : lid_turns) {
       const double g = PlateauBump((p - l.centre).norm(), l.inner, l.outer);
       if (g > 0.0) q = Eigen::Quaterniond::Identity().slerp(g, l.turn) * q;
     }
-    return regions.At(p) * q.toRotationMatrix() * similarity.rotation;
-  };
+    return regions.At(p) * q.toRotationMatrix() * rotation;
+  }
+};
 
-  // 2-4. Transfer of the feature points' motion.
+// The transfer of the faces: the landmark rotation, the region ratios and bumps, the lids' turns.
+Transfer FindTransfer(const Faces& faces, const Similarity& similarity,
+                      const RetargetOptions& options, RetargetResult* result) {
+  Transfer transfer;
+  transfer.rotation = similarity.rotation;
+  const Ratios ratios = FindRatios(faces, similarity);
+  result->ratios = {ratios.eyes, ratios.mouth, ratios.nose, ratios.face};
+  transfer.regions = FindRegions(faces, ratios, options);
+  transfer.lid_turns = FindLidTurns(faces, similarity, transfer.regions, options, result);
+  return transfer;
+}
+
+// The feature points' neutrals on both faces and the matrix turning each one's displacement.
+struct FeatureFrames {
+  PositionsD source_rest, target_rest;  // one feature point a row
+  std::vector<Eigen::Matrix3d> frame_of;
+};
+
+// Per feature point: its neutrals, its transfer matrix and its region scale (into result).
+FeatureFrames FindFeatureFrames(const MeshSequence& seq, const Faces& faces,
+                                const Triangles& target_triangles, const Transfer& transfer,
+                                const RetargetOptions& options, RetargetResult* result) {
+  const PositionsD& source_rest = faces.source_rest;
+  const PositionsD& target_rest = faces.target_rest;
+  const int nf = static_cast<int>(result->target_feature_vertices.size());
   const PositionsD target_normals = VertexNormals(target_triangles, target_rest);
   const PositionsD source_normals = VertexNormals(MeshTriangles(seq.topology()), source_rest);
   std::vector<Eigen::Matrix3d> frame_of(nf);
-  result.feature_scale.resize(nf);
+  result->feature_scale.resize(nf);
   PositionsD source_features_rest(nf, 3), target_features_rest(nf, 3);
   double scale_sum = 0.0;
-  result.scale_min = 1e300;
-  result.scale_max = -1e300;
+  result->scale_min = 1e300;
+  result->scale_max = -1e300;
   for (int i = 0; i < nf; ++i) {
-    const int s = result.source_feature_vertices[i];
-    const int t = result.target_feature_vertices[i];
+    const int s = result->source_feature_vertices[i];
+    const int t = result->target_feature_vertices[i];
     source_features_rest.row(i) = source_rest.row(s);
     target_features_rest.row(i) = target_rest.row(t);
-    const Eigen::Vector3d ns = similarity.rotation * Row(source_normals, s);
+    const Eigen::Vector3d ns = transfer.rotation * Row(source_normals, s);
     const Eigen::Vector3d nt = Row(target_normals, t);
     Eigen::Matrix3d align = Eigen::Matrix3d::Identity();
     if (options.align_normals && ns.norm() > 0.5 && nt.norm() > 0.5) {
       align = Eigen::Quaterniond::FromTwoVectors(ns, nt).toRotationMatrix();
     }
-    const double scale = regions.At(Row(target_rest, t));
-    result.feature_scale[i] = scale;
-    frame_of[i] = align * transfer_at(Row(target_rest, t));
+    const double scale = transfer.regions.At(Row(target_rest, t));
+    result->feature_scale[i] = scale;
+    frame_of[i] = align * transfer.At(Row(target_rest, t));
     scale_sum += scale;
-    result.scale_min = std::min(result.scale_min, scale);
-    result.scale_max = std::max(result.scale_max, scale);
+    result->scale_min = std::min(result->scale_min, scale);
+    result->scale_max = std::max(result->scale_max, scale);
   }
-  result.scale_mean = scale_sum / nf;
+  result->scale_mean = scale_sum / nf;
+  return {std::move(source_features_rest), std::move(target_features_rest), std::move(frame_of)};
+}
 
+// Per source frame: the head motion taken off (to_rest) and restored on the target.
+struct Motion {
+  FeatureTrajectories trajectories;  // the target's feature points
+  std::vector<RigidTransform> to_rest_of, target_head_of;
+};
+
+// Carries every source frame's feature point motion over to the target's feature points.
+Motion TransferFrames(const MeshSequence& seq, const Similarity& similarity,
+                      const FeatureFrames& features, const RetargetResult& result) {
+  const int nf = static_cast<int>(result.target_feature_vertices.size());
+  const PositionsD& source_features_rest = features.source_rest;
+  const PositionsD& target_features_rest = features.target_rest;
+  const std::vector<Eigen::Matrix3d>& frame_of = features.frame_of;
   FeatureTrajectories trajectories;
   trajectories.vertices = result.target_feature_vertices;
   trajectories.sample_rate = seq.sample_rate();
@@ -458,7 +562,8 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
       // The head motion on the target: S H S^-1 (rotation conjugated, translation scaled).
       RigidTransform target_head;
       target_head.rotation = similarity.rotation * head.rotation * similarity.rotation.transpose();
-      target_head.translation = similarity.Apply(head.Apply(similarity.Inverse(Eigen::Vector3d::Zero())));
+      target_head.translation =
+          similarity.Apply(head.Apply(similarity.Inverse(Eigen::Vector3d::Zero())));
       PositionsD y(nf, 3);
       for (int i = 0; i < nf; ++i) {
         const Eigen::Vector3d d = to_rest.Apply(Row(x, i)) - Row(source_features_rest, i);
@@ -470,12 +575,12 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
       progress.Advance();
     });
   }
-  result.seconds_transfer = watch.Seconds();
+  return {std::move(trajectories), std::move(to_rest_of), std::move(target_head_of)};
+}
 
-  // 5. Dense motion of the target.
-  watch = Stopwatch();
-  LogInfo("retarget: dense motion of " + std::to_string(nv_target) + " target vertices from " +
-          std::to_string(nf) + " feature points (RBF on the target's geometry)");
+// The target's edges for the RBF, cut along the lip and lid lines when asked and possible.
+VertexAdjacency CutGraph(const RetargetTarget& target, const Faces& faces,
+                         const RetargetOptions& options, RetargetResult* result) {
   VertexAdjacency graph = BuildAdjacency(target.mesh);
   if (options.cut) {
     GeodesicCutOptions o = options.cut_options;
@@ -485,106 +590,155 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
                                            "exocanthion_left", "exocanthion_right"};
     auto has = [&](const std::vector<std::string>& names, std::string* missing) {
       for (const std::string& n : names) {
-        if (!target_lm.count(n)) *missing += (missing->empty() ? "" : ", ") + n;
+        if (!faces.target_lm.count(n)) *missing += (missing->empty() ? "" : ", ") + n;
       }
       return missing->empty();
     };
     std::string mouth_missing, eyes_missing;
     o.mouth = o.mouth && has(mouth, &mouth_missing);
     o.eyes = o.eyes && has(eyes, &eyes_missing);
-    if (!mouth_missing.empty()) result.cut_note += "mouth not cut (no " + mouth_missing + ") ";
-    if (!eyes_missing.empty()) result.cut_note += "eyes not cut (no " + eyes_missing + ")";
+    if (!mouth_missing.empty()) result->cut_note += "mouth not cut (no " + mouth_missing + ") ";
+    if (!eyes_missing.empty()) result->cut_note += "eyes not cut (no " + eyes_missing + ")";
     if (o.mouth || o.eyes) {
-      const GeodesicCut cut = FindMouthAndEyeCut(target.mesh, target_rest, target.landmarks, o);
+      const GeodesicCut cut =
+          FindMouthAndEyeCut(target.mesh, faces.target_rest, target.landmarks, o);
       graph = CutAdjacency(graph, cut);
-      result.cut_mouth_edges = cut.mouth_edges;
-      result.cut_eye_edges = cut.eye_edges;
+      result->cut_mouth_edges = cut.mouth_edges;
+      result->cut_eye_edges = cut.eye_edges;
     }
   } else {
-    result.cut_note = "off";
+    result->cut_note = "off";
   }
-  const RbfInterpolator rbf(target.mesh, target_rest, result.target_feature_vertices, options.rbf,
-                            graph);
-  result.sequence = rbf.Reconstruct(trajectories);
-  result.seconds_dense = watch.Seconds();
+  return graph;
+}
 
-  // The dense check: every covered target vertex against the source's motion at its counterpart.
-  {
-    const Triangles source_triangles = MeshTriangles(seq.topology());
-    const SurfaceLocator warped_locator(source_triangles, warped);
-    struct Covered {
-      int vertex;
-      int corners[3];
-      Eigen::Vector3d barycentric;
-      Eigen::Matrix3d transfer;  // region scale times the landmark rotation
-      int region;                // 0 eyes, 1 mouth, -1 neither
-    };
-    std::vector<Covered> covered;
-    for (int t = 0; t < nv_target; ++t) {
-      const Eigen::Vector3d p = Row(target_rest, t);
-      const SurfaceLocator::Hit hit = warped_locator.Closest(p);
-      if (hit.distance > max_projection || hit.on_boundary) continue;
-      Covered c;
-      c.vertex = t;
-      for (int k = 0; k < 3; ++k) c.corners[k] = source_triangles(hit.triangle, k);
-      c.barycentric = hit.barycentric;
-      c.transfer = transfer_at(p);
-      c.region = -1;
-      for (const Regions::Bumped& b : regions.bumps) {
-        const std::string name = b.region;
-        if ((p - b.centre).norm() <= b.inner && (name == "eyes" || name == "mouth")) {
-          c.region = name == "eyes" ? 0 : 1;
-        }
+// Interpolates the target's every vertex from its feature points' trajectories (into result).
+void InterpolateDense(const RetargetTarget& target, const Faces& faces,
+                      const FeatureTrajectories& trajectories, const RetargetOptions& options,
+                      RetargetResult* result) {
+  const int nv_target = static_cast<int>(faces.target_rest.rows());
+  const int nf = static_cast<int>(result->target_feature_vertices.size());
+  LogInfo("retarget: dense motion of " + std::to_string(nv_target) + " target vertices from " +
+          std::to_string(nf) + " feature points (RBF on the target's geometry)");
+  const VertexAdjacency graph = CutGraph(target, faces, options, result);
+  const RbfInterpolator rbf(target.mesh, faces.target_rest, result->target_feature_vertices,
+                            options.rbf, graph);
+  result->sequence = rbf.Reconstruct(trajectories);
+}
+
+// A target vertex covered by the warped source, with what its expected motion needs.
+struct Covered {
+  int vertex;
+  int corners[3];
+  Eigen::Vector3d barycentric;
+  Eigen::Matrix3d transfer;  // region scale times the landmark rotation
+  int region;                // 0 eyes, 1 mouth, -1 neither
+};
+
+// The target vertices whose closest point on the warped source is near and not on its border.
+std::vector<Covered> CoveredVertices(const MeshSequence& seq, const Faces& faces,
+                                     const PositionsD& warped, double max_projection,
+                                     const Transfer& transfer) {
+  const int nv_target = static_cast<int>(faces.target_rest.rows());
+  const Triangles source_triangles = MeshTriangles(seq.topology());
+  const SurfaceLocator warped_locator(source_triangles, warped);
+  std::vector<Covered> covered;
+  for (int t = 0; t < nv_target; ++t) {
+    const Eigen::Vector3d p = Row(faces.target_rest, t);
+    const SurfaceLocator::Hit hit = warped_locator.Closest(p);
+    if (hit.distance > max_projection || hit.on_boundary) continue;
+    Covered c;
+    c.vertex = t;
+    for (int k = 0; k < 3; ++k) c.corners[k] = source_triangles(hit.triangle, k);
+    c.barycentric = hit.barycentric;
+    c.transfer = transfer.At(p);
+    c.region = -1;
+    for (const Regions::Bumped& b : transfer.regions.bumps) {
+      const std::string name = b.region;
+      if ((p - b.centre).norm() <= b.inner && (name == "eyes" || name == "mouth")) {
+        c.region = name == "eyes" ? 0 : 1;
       }
-      covered.push_back(c);
     }
-    // Per frame: squared error and squared expected motion, by region (eyes, mouth, face).
-    std::vector<std::array<double, 6>> sums(seq.num_frames());
-    tbb::parallel_for(0, seq.num_frames(), [&](int f) {
-      const auto frame = seq.Frame(f);
-      const auto out = result.sequence.Frame(f);
-      std::array<double, 6> s{};
-      for (const Covered& c : covered) {
-        Eigen::Vector3d d = Eigen::Vector3d::Zero();
-        for (int k = 0; k < 3; ++k) {
-          const int v = c.corners[k];
-          d += c.barycentric[k] *
-               (to_rest_of[f].Apply(frame.row(v).cast<double>().transpose()) - Row(source_rest, v));
-        }
-        const Eigen::Vector3d moved = c.transfer * d;
-        const Eigen::Vector3d expected =
-            target_head_of[f].Apply(Row(target_rest, c.vertex) + moved);
-        const double e2 =
-            (out.row(c.vertex).cast<double>().transpose() - expected).squaredNorm();
-        const double m2 = moved.squaredNorm();
-        s[4] += e2;
-        s[5] += m2;
-        if (c.region >= 0) {
-          s[2 * c.region] += e2;
-          s[2 * c.region + 1] += m2;
-        }
+    covered.push_back(c);
+  }
+  return covered;
+}
+
+// The covered vertices' motion in `retargeted` against the source's there, per region.
+std::vector<RetargetDenseCheck> CheckDenseMotion(const MeshSequence& seq, const Faces& faces,
+                                                 const std::vector<Covered>& covered,
+                                                 const Motion& motion,
+                                                 const MeshSequence& retargeted) {
+  const PositionsD& source_rest = faces.source_rest;
+  const PositionsD& target_rest = faces.target_rest;
+  const std::vector<RigidTransform>& to_rest_of = motion.to_rest_of;
+  const std::vector<RigidTransform>& target_head_of = motion.target_head_of;
+  // Per frame: squared error and squared expected motion, by region (eyes, mouth, face).
+  std::vector<std::array<double, 6>> sums(seq.num_frames());
+  tbb::parallel_for(0, seq.num_frames(), [&](int f) {
+    const auto frame = seq.Frame(f);
+    const auto out = retargeted.Frame(f);
+    std::array<double, 6> s{};
+    for (const Covered& c : covered) {
+      Eigen::Vector3d d = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 3; ++k) {
+        const int v = c.corners[k];
+        d += c.barycentric[k] *
+             (to_rest_of[f].Apply(frame.row(v).cast<double>().transpose()) - Row(source_rest, v));
       }
-      sums[f] = s;
-    });
-    std::array<double, 6> total_sums{};
-    for (const auto& s : sums) {
-      for (int k = 0; k < 6; ++k) total_sums[k] += s[k];
+      const Eigen::Vector3d moved = c.transfer * d;
+      const Eigen::Vector3d expected = target_head_of[f].Apply(Row(target_rest, c.vertex) + moved);
+      const double e2 = (out.row(c.vertex).cast<double>().transpose() - expected).squaredNorm();
+      const double m2 = moved.squaredNorm();
+      s[4] += e2;
+      s[5] += m2;
+      if (c.region >= 0) {
+        s[2 * c.region] += e2;
+        s[2 * c.region + 1] += m2;
+      }
     }
-    const char* names[3] = {"eyes", "mouth", "face"};
-    for (int r = 0; r < 3; ++r) {
-      RetargetDenseCheck check;
-      check.region = names[r];
-      for (const Covered& c : covered) check.vertices += (r == 2 || c.region == r) ? 1 : 0;
-      if (check.vertices == 0) continue;
-      const double n = static_cast<double>(check.vertices) * seq.num_frames();
-      check.rms_error = std::sqrt(total_sums[2 * r] / n);
-      check.rms_motion = std::sqrt(total_sums[2 * r + 1] / n);
-      check.relative = check.rms_motion > 0 ? check.rms_error / check.rms_motion : 0.0;
-      result.dense_checks.push_back(check);
+    sums[f] = s;
+  });
+  std::array<double, 6> total_sums{};
+  for (const auto& s : sums) {
+    for (int k = 0; k < 6; ++k) total_sums[k] += s[k];
+  }
+  std::vector<RetargetDenseCheck> checks;
+  const char* names[3] = {"eyes", "mouth", "face"};
+  for (int r = 0; r < 3; ++r) {
+    RetargetDenseCheck check;
+    check.region = names[r];
+    for (const Covered& c : covered) check.vertices += (r == 2 || c.region == r) ? 1 : 0;
+    if (check.vertices == 0) continue;
+    const double n = static_cast<double>(check.vertices) * seq.num_frames();
+    check.rms_error = std::sqrt(total_sums[2 * r] / n);
+    check.rms_motion = std::sqrt(total_sums[2 * r + 1] / n);
+    check.relative = check.rms_motion > 0 ? check.rms_error / check.rms_motion : 0.0;
+    checks.push_back(check);
+  }
+  return checks;
+}
+
+// The frame of d's largest |d(f) - d(0)| and that change d(f) - d(0) (the first frame on a tie).
+void Peak(const std::vector<double>& d, int* frame, double* change) {
+  *frame = 0;
+  *change = 0.0;
+  for (size_t f = 0; f < d.size(); ++f) {
+    if (std::abs(d[f] - d[0]) > std::abs(*change)) {
+      *change = d[f] - d[0];
+      *frame = static_cast<int>(f);
     }
   }
+}
 
-  // The performance measures.
+// Each of kMeasures the target names, through the source and the retargeted performance.
+std::vector<RetargetMeasure> MeasurePerformance(const MeshSequence& seq, const Faces& faces,
+                                                const PositionsD& warped, const Regions& regions,
+                                                const MeshSequence& retargeted) {
+  const std::map<std::string, int>& source_lm = faces.source_lm;
+  const std::map<std::string, int>& target_lm = faces.target_lm;
+  const PositionsD& target_rest = faces.target_rest;
+  std::vector<RetargetMeasure> measures;
   for (const MeasureSpec& m : kMeasures) {
     if (!target_lm.count(m.first) || !target_lm.count(m.second)) continue;
     RetargetMeasure r;
@@ -593,9 +747,9 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
     r.second = m.second;
     const std::string names[2] = {m.first, m.second};
     for (int k = 0; k < 2; ++k) {
-      r.target_vertices[k] = target_lm[names[k]];
+      r.target_vertices[k] = target_lm.at(names[k]);
       if (source_lm.count(names[k])) {
-        r.source_vertices[k] = source_lm[names[k]];
+        r.source_vertices[k] = source_lm.at(names[k]);
       } else {  // the source vertex the correspondence puts nearest
         const Eigen::RowVector3d q = target_rest.row(r.target_vertices[k]);
         Eigen::Index nearest = 0;
@@ -605,24 +759,14 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
     }
     for (int f = 0; f < seq.num_frames(); ++f) {
       const auto a = seq.Frame(f);
-      const auto b = result.sequence.Frame(f);
+      const auto b = retargeted.Frame(f);
       r.source_distance.push_back(
           (a.row(r.source_vertices[0]) - a.row(r.source_vertices[1])).cast<double>().norm());
       r.target_distance.push_back(
           (b.row(r.target_vertices[0]) - b.row(r.target_vertices[1])).cast<double>().norm());
     }
-    auto peak = [](const std::vector<double>& d, int* frame, double* change) {
-      *frame = 0;
-      *change = 0.0;
-      for (size_t f = 0; f < d.size(); ++f) {
-        if (std::abs(d[f] - d[0]) > std::abs(*change)) {
-          *change = d[f] - d[0];
-          *frame = static_cast<int>(f);
-        }
-      }
-    };
-    peak(r.source_distance, &r.source_peak_frame, &r.source_change);
-    peak(r.target_distance, &r.target_peak_frame, &r.target_change);
+    Peak(r.source_distance, &r.source_peak_frame, &r.source_change);
+    Peak(r.target_distance, &r.target_peak_frame, &r.target_change);
     {
       const auto& s = r.source_distance;
       const auto& t = r.target_distance;
@@ -636,8 +780,56 @@ RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& targ
     r.agreement = r.source_change != 0.0
                       ? r.target_change / r.source_change / r.expected_ratio
                       : 0.0;
-    result.measures.push_back(r);
+    measures.push_back(r);
   }
+  return measures;
+}
+
+}  // namespace
+
+RetargetResult Retarget(const RetargetSource& source, const RetargetTarget& target,
+                        const RetargetOptions& options) {
+  options.Check();
+  const Stopwatch total;
+  Stopwatch watch;
+  RetargetResult result;
+  result.landmarks_origin = target.landmarks_origin;
+  result.nonrigid_icp = options.nonrigid_icp;
+  const MeshSequence& seq = source.sequence;
+  if (seq.num_frames() < 1) throw InvalidInput("retarget: the source sequence has no frames");
+  const Faces faces = MatchLandmarks(source, target);
+  result.common_landmarks = faces.common;
+
+  // 1. Correspondence: similarity, then the thin-plate spline on what is left.
+  Warp warp = WarpSource(faces, seq.num_vertices(), options, &result);
+  if (options.nonrigid_icp) RefineWarp(seq, target, faces, options, &warp.warped, &result);
+  const Triangles target_triangles = MeshTriangles(target.mesh);
+  const double max_projection = options.max_projection * faces.target_en;
+  ProjectFeaturePoints(source, faces, target_triangles, warp.warped, max_projection, &result);
+  result.seconds_correspondence = watch.Seconds();
+
+  // Ratios.
+  watch = Stopwatch();
+  const Transfer transfer = FindTransfer(faces, warp.similarity, options, &result);
+
+  // 2-4. Transfer of the feature points' motion.
+  const FeatureFrames features =
+      FindFeatureFrames(seq, faces, target_triangles, transfer, options, &result);
+  const Motion motion = TransferFrames(seq, warp.similarity, features, result);
+  result.seconds_transfer = watch.Seconds();
+
+  // 5. Dense motion of the target.
+  watch = Stopwatch();
+  InterpolateDense(target, faces, motion.trajectories, options, &result);
+  result.seconds_dense = watch.Seconds();
+
+  // The dense check: every covered target vertex against the source's motion at its counterpart.
+  const std::vector<Covered> covered =
+      CoveredVertices(seq, faces, warp.warped, max_projection, transfer);
+  result.dense_checks = CheckDenseMotion(seq, faces, covered, motion, result.sequence);
+
+  // The performance measures.
+  result.measures = MeasurePerformance(seq, faces, warp.warped, transfer.regions, result.sequence);
   result.seconds_total = total.Seconds();
   return result;
 }
