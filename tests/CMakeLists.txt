@@ -32,10 +32,13 @@ function(facecap_add_test name source)
   if(source MATCHES "^app/")
     add_dependencies(${name} facecap)
   endif()
+  # Every ctest name carries its module: "select/LargestRemainder.ApportionsAndCaps".
+  string(REGEX REPLACE "/.*" "" module "${source}")
   if(ARG_LABELS)
-    gtest_discover_tests(${name} PROPERTIES LABELS "${ARG_LABELS}" DISCOVERY_TIMEOUT 60)
+    gtest_discover_tests(${name} TEST_PREFIX "${module}/"
+      PROPERTIES LABELS "${ARG_LABELS}" DISCOVERY_TIMEOUT 60)
   else()
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+    gtest_discover_tests(${name} TEST_PREFIX "${module}/" DISCOVERY_TIMEOUT 60)
   endif()
 endfunction()
 
