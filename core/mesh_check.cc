@@ -85,4 +85,12 @@ void CheckFinitePositions(const float* xyz, size_t num_points, const std::string
   }
 }
 
+void CheckFinitePositions(const PositionsD& positions, const std::string& name) {
+  for (Eigen::Index v = 0; v < positions.rows(); ++v) {
+    if (!positions.row(v).allFinite()) {
+      throw InvalidInput(name + ": vertex " + std::to_string(v) + " has a non-finite coordinate");
+    }
+  }
+}
+
 }  // namespace facecap

@@ -19,5 +19,7 @@ void CheckMesh(const Mesh& mesh, const std::string& name, double degenerate_area
 
 // Throws InvalidInput when any coordinate of a #V by 3 matrix is not finite, naming the row.
 void CheckFinitePositions(const float* xyz, size_t num_points, const std::string& name);
+// The same for #V by 3 positions: "NAME: vertex V has a non-finite coordinate".
+void CheckFinitePositions(const PositionsD& positions, const std::string& name);
 
 }  // namespace facecap

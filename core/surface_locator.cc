@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "core/geometry.h"
+#include "core/mesh_check.h"
 
 namespace facecap {
 namespace {
@@ -91,14 +92,6 @@ using SampleTree =
     nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, SampleCloud>,
                                         SampleCloud, 3, uint32_t>;
 
-void CheckFinite(const PositionsD& positions, const std::string& what) {
-  for (Eigen::Index v = 0; v < positions.rows(); ++v) {
-    if (!positions.row(v).allFinite()) {
-      throw InvalidInput(what + ": vertex " + std::to_string(v) + " has a non-finite coordinate");
-    }
-  }
-}
-
 }  // namespace
 
 struct SurfaceLocator::Tree {
@@ -110,7 +103,7 @@ struct SurfaceLocator::Tree {
 SurfaceLocator::SurfaceLocator(const Triangles& triangles, const PositionsD& positions)
     : triangles_(triangles), positions_(positions) {
   if (triangles_.rows() == 0) throw InvalidInput("surface has no triangles");
-  CheckFinite(positions_, "surface");
+  CheckFinitePositions(positions_, "surface");
   const Eigen::Index n = positions_.rows();
   if (triangles_.minCoeff() < 0 || triangles_.maxCoeff() >= n) {
     throw InvalidInput("surface: a triangle names a vertex outside its " + std::to_string(n) +

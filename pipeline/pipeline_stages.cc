@@ -45,11 +45,12 @@ std::vector<std::string> SessionInputs(const PipelineContext& c, bool calibratio
   return inputs;
 }
 
-std::vector<std::string> In(const PipelineContext& c, std::vector<std::string> files,
-                            std::vector<std::string> more = {}) {
-  for (std::string& f : files) f = c.session + "/" + f;
-  files.insert(files.end(), more.begin(), more.end());
-  return files;
+std::vector<std::string> In(const PipelineContext& c, const std::vector<SessionFile>& files,
+                            const std::vector<std::string>& more = {}) {
+  std::vector<std::string> paths;
+  for (const SessionFile f : files) paths.push_back(SessionPath(c.session, f));
+  paths.insert(paths.end(), more.begin(), more.end());
+  return paths;
 }
 
 std::string Options(const PipelineContext& c, const std::string& section) {
@@ -91,7 +92,7 @@ std::vector<PipelineStage> FacecapStages() {
   stages.push_back({"reconstruct", RelativePath(SessionFolder::kReconstruct), nullptr,
                     [](const PipelineContext& c) {
                       return In(c,
-                                {RelativePath(SessionFile::kRig), RelativePath(SessionFile::kSync)},
+                                {SessionFile::kRig, SessionFile::kSync},
                                 SessionInputs(c, false));
                     },
                     [](const PipelineContext& c) { return Options(c, "reconstruct"); },
@@ -106,10 +107,10 @@ std::vector<PipelineStage> FacecapStages() {
   stages.push_back({"landmarks", RelativePath(SessionFolder::kLandmarks), nullptr,
                     [](const PipelineContext& c) {
                       return In(c,
-                                {RelativePath(SessionFile::kRig), RelativePath(SessionFile::kSync),
-                                 RelativePath(SessionFile::kSequence),
-                                 RelativePath(SessionFile::kSequenceCache),
-                                 RelativePath(SessionFile::kReconstructReport)},
+                                {SessionFile::kRig, SessionFile::kSync,
+                                 SessionFile::kSequence,
+                                 SessionFile::kSequenceCache,
+                                 SessionFile::kReconstructReport},
                                 SessionInputs(c, false));
                     },
                     [](const PipelineContext& c) { return Options(c, "landmarks"); },
@@ -121,8 +122,8 @@ std::vector<PipelineStage> FacecapStages() {
       {"select", RelativePath(SessionFolder::kSelect), nullptr,
        [](const PipelineContext& c) {
          return In(c,
-                   {RelativePath(SessionFile::kSequence), RelativePath(SessionFile::kSequenceCache),
-                    RelativePath(SessionFile::kLandmarks)});
+                   {SessionFile::kSequence, SessionFile::kSequenceCache,
+                    SessionFile::kLandmarks});
        },
        [](const PipelineContext& c) { return Options(c, "select"); },
        [](const PipelineContext& c) {
@@ -140,9 +141,9 @@ std::vector<PipelineStage> FacecapStages() {
 
   stages.push_back({"animate", RelativePath(SessionFolder::kAnimate), nullptr,
                     [](const PipelineContext& c) {
-                      return In(c, {RelativePath(SessionFile::kSequence),
-                                    RelativePath(SessionFile::kSequenceCache),
-                                    RelativePath(SessionFile::kFeaturePoints)});
+                      return In(c, {SessionFile::kSequence,
+                                    SessionFile::kSequenceCache,
+                                    SessionFile::kFeaturePoints});
                     },
                     [](const PipelineContext& c) { return Options(c, "animate"); },
                     [](const PipelineContext& c) {
@@ -165,10 +166,10 @@ std::vector<PipelineStage> FacecapStages() {
        [](const PipelineContext& c) {
          const std::string gt = Session(c).ground_truth;
          return In(c,
-                   {RelativePath(SessionFile::kRig), RelativePath(SessionFile::kSync),
-                    RelativePath(SessionFile::kReference), RelativePath(SessionFile::kSequence),
-                    RelativePath(SessionFile::kSequenceCache),
-                    RelativePath(SessionFile::kReconstructReport)},
+                   {SessionFile::kRig, SessionFile::kSync,
+                    SessionFile::kReference, SessionFile::kSequence,
+                    SessionFile::kSequenceCache,
+                    SessionFile::kReconstructReport},
                    {gt + "/" + FileName(SessionFile::kTruthRig),
                     gt + "/" + FileName(SessionFile::kTruthSync),
                     gt + "/" + FileName(SessionFile::kTruthSequence),
@@ -215,9 +216,10 @@ std::vector<PipelineStage> FacecapStages() {
   stages.push_back({"export", RelativePath(SessionFolder::kExport), nullptr,
                     [](const PipelineContext& c) {
                       const std::string from = Session(c).config.export_.sequence;
-                      return In(c, {from + "/" + FileName(SessionFile::kSequence),
-                                    from + "/" + FileName(SessionFile::kSequenceCache),
-                                    RelativePath(SessionFile::kFeaturePoints)});
+                      const bool animated = from == RelativePath(SessionFolder::kAnimate);
+                      return In(c, {animated ? SessionFile::kAnimatedSequence : SessionFile::kSequence,
+                                    animated ? SessionFile::kAnimatedCache : SessionFile::kSequenceCache,
+                                    SessionFile::kFeaturePoints});
                     },
                     [](const PipelineContext& c) { return Options(c, "export"); },
                     [](const PipelineContext& c) {

@@ -12,11 +12,12 @@
 #include <sstream>
 
 #include "core/error.h"
-#include "core/stats.h"
 #include "core/geometry.h"
 #include "core/landmarks_file.h"
 #include "core/log.h"
+#include "core/mesh_check.h"
 #include "core/mesh_io.h"
+#include "core/stats.h"
 
 namespace facecap {
 namespace {
@@ -27,14 +28,6 @@ std::string Fmt(double value, int decimals) {
   std::ostringstream out;
   out << std::fixed << std::setprecision(decimals) << value;
   return out.str();
-}
-
-void CheckFinite(const PositionsD& positions, const std::string& what) {
-  for (Eigen::Index v = 0; v < positions.rows(); ++v) {
-    if (!positions.row(v).allFinite()) {
-      throw InvalidInput(what + ": vertex " + std::to_string(v) + " has a non-finite coordinate");
-    }
-  }
 }
 
 }  // namespace
@@ -239,7 +232,7 @@ NonrigidIcpResult RegisterNonrigid(const Mesh& template_mesh, const PositionsD& 
     throw InvalidInput("template positions have " + std::to_string(positions.rows()) +
                        " rows, the template mesh has " + std::to_string(n) + " vertices");
   }
-  CheckFinite(positions, "template");
+  CheckFinitePositions(positions, "template");
   for (const RegistrationLandmark& l : landmarks) {
     if (l.vertex < 0 || l.vertex >= n) {
       throw InvalidInput("landmark vertex " + std::to_string(l.vertex) +

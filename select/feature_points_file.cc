@@ -69,7 +69,7 @@ FeaturePointsFile ReadFeaturePoints(const std::string& path) {
   return file;
 }
 
-void WriteFeaturePoints(const std::string& path, const FeaturePointsFile& file) {
+nlohmann::json FeaturePointsJson(const FeaturePointsFile& file) {
   nlohmann::json doc;
   if (file.requested) doc["requested"] = *file.requested;
   doc["strategy"] = file.strategy;
@@ -100,7 +100,11 @@ void WriteFeaturePoints(const std::string& path, const FeaturePointsFile& file) 
                                  {"quota", s.quota}});
     }
   }
-  WriteTextAtomically(path, doc.dump(1) + "\n");
+  return doc;
+}
+
+void WriteFeaturePoints(const std::string& path, const FeaturePointsFile& file) {
+  WriteTextAtomically(path, FeaturePointsJson(file).dump(1) + "\n");
 }
 
 std::vector<std::string> FeaturePointLabels(const FeaturePointsFile& points) {

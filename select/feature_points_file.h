@@ -7,6 +7,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <nlohmann/json_fwd.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -56,9 +57,11 @@ struct FeaturePointsFile {
 // an integer "vertex" >= 0, a vertex listed twice), naming the file and the entry.
 FeaturePointsFile ReadFeaturePoints(const std::string& path);
 
-// Writes `file` to `path` atomically (JSON, one space of indent): every point's vertex, role,
-// segment, and its name, position, source_vertex and scale where set; the file's strategy and
-// mm_per_unit, and its optional members where set. Throws IoError when the write fails.
+// The JSON of `file`: every point's vertex, role, segment, and its name, position, source_vertex
+// and scale where set; the file's strategy and mm_per_unit, and its optional members where set.
+nlohmann::json FeaturePointsJson(const FeaturePointsFile& file);
+// Writes FeaturePointsJson(file) to `path` atomically (one space of indent). Throws IoError when
+// the write fails.
 void WriteFeaturePoints(const std::string& path, const FeaturePointsFile& file);
 
 // Checks that the points belong to `sequence`: every vertex exists, and where the file records a

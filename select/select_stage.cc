@@ -268,8 +268,8 @@ SelectResult RunSelectJob(const SelectJob& job_in) {
   const Mesh mesh = sequence.FrameMesh(0);
   const PositionsD frame0 = sequence.Frame(0).cast<double>();
 
-  const std::string points_path = job.out_dir + "/" + FileName(SessionFile::kFeaturePoints);
-  WriteFeaturePoints(points_path, SelectionFile(job, r, frame0));
+  const FeaturePointsFile points = SelectionFile(job, r, frame0);
+  WriteFeaturePoints(job.out_dir + "/" + FileName(SessionFile::kFeaturePoints), points);
 
   VertexProperties curvature;
   curvature.AddFloat("H", ToVector(r.analysis.frame0.H));
@@ -345,7 +345,7 @@ SelectResult RunSelectJob(const SelectJob& job_in) {
                          {"refine", r.seconds_refine}, {"select", r.seconds_select},
                          {"write", r.seconds_write}};
   // The segments as feature_points.json has them (one writer: select/feature_points_file.h).
-  report["segments"] = ReadJsonFile(points_path, "feature points")["segments"];
+  report["segments"] = FeaturePointsJson(points)["segments"];
   WriteJsonWithTimings(job.out_dir + "/" + FileName(SessionFile::kSelectReport), report, 1);
   staging.Commit();
   return r;
