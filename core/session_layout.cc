@@ -1,6 +1,5 @@
 #include "core/session_layout.h"
 
-#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -123,13 +122,6 @@ const std::vector<SessionStage>& SessionStages() {
       {"report", SessionFolder::kReport},
   };
   return stages;
-}
-
-SessionFolder StageFolder(const std::string& name) {
-  for (const SessionStage& stage : SessionStages()) {
-    if (name == stage.name) return stage.folder;
-  }
-  throw std::out_of_range("no stage named " + name);
 }
 
 std::string SessionPath(const std::string& session, SessionFolder folder) {

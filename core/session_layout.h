@@ -108,8 +108,6 @@ struct SessionStage {
 // Every stage of `facecap run`, in the order it runs them (pipeline/pipeline_stages.h builds
 // its table from this list; the report lists the stages from it).
 const std::vector<SessionStage>& SessionStages();
-// The folder of stage `name`; throws std::out_of_range for a name that is not a stage.
-SessionFolder StageFolder(const std::string& name);
 
 // `session` + "/" + the relative path.
 std::string SessionPath(const std::string& session, SessionFolder folder);
