@@ -9,7 +9,8 @@
 // the image covers [-0.5, width - 0.5] x [-0.5, height - 0.5]. (core/image.h puts the centre of
 // pixel (i, j) at (i + 0.5, j + 0.5): add 0.5 to a projection before drawing it there.)
 //
-// rig.yaml (written and read with cv::FileStorage, so OpenCV-based tools read it directly):
+// rig.yaml (written with cv::FileStorage, so OpenCV-based tools read it directly; read with
+// yaml-cpp, strictly: every key, type and shape checked before a value is used):
 //
 //   %YAML:1.0
 //   ---
@@ -95,7 +96,7 @@ struct CameraRig {
 // CameraRig::Check) and IoError when the file cannot be written (e.g. the folder is missing).
 void WriteRigYaml(const std::string& path, const CameraRig& rig);
 // Reads rig.yaml. Throws IoError when the file cannot be opened, InvalidInput (naming the file,
-// the camera and the key) when it is not FileStorage YAML, a key is missing or has the wrong type
+// the camera and the key) when it is not such YAML, a key is missing or has the wrong type
 // or shape, camera_count disagrees with the cameras listed, or a camera is invalid.
 CameraRig ReadRigYaml(const std::string& path);
 

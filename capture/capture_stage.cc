@@ -249,7 +249,10 @@ CaptureResult RunCaptureStage(const std::string& session_or_yaml, const CaptureO
   WriteSyncJson(out.File(FileName(SessionFile::kSync)), r.sync);
   if (calibration) {
     nlohmann::json j = ReportJson(calibration->report);
-    j["world_frame"] = "camera 0";
+    j["world_frame"] = options.calibration.world_board_frame < 0
+                           ? std::string("camera 0")
+                           : "the board in calibration frame " +
+                                 std::to_string(options.calibration.world_board_frame);
     j["calibration_stride"] = options.calibration_stride;
     WriteJsonFile(out.File(FileName(SessionFile::kCalibration)), j);
     WritePng(out.File(FileName(SessionFile::kCalibrationPicture)),

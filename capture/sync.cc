@@ -9,6 +9,7 @@
 #include "capture/video.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "core/json_file.h"
 
 namespace facecap {
 
@@ -254,8 +255,8 @@ void WriteSyncJson(const std::string& path, const SessionSync& sync) {
 SessionSync ReadSyncJson(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw IoError("cannot read " + path);
+  const nlohmann::json j = ParseJsonChecked(in, path);  // strict: core/json_file.h
   try {
-    const nlohmann::json j = nlohmann::json::parse(in);
     SessionSync s;
     s.face = FromJson(j.at("face"), path + ": face");
     if (j.contains("calibration")) s.calibration = FromJson(j["calibration"], path + ": calibration");

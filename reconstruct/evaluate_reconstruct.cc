@@ -193,11 +193,7 @@ void RequireFolder(const fs::path& path, const std::string& what) {
 nlohmann::json ReadJson(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw IoError("cannot open " + path);
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    throw InvalidInput(path + ": not valid JSON (" + e.what() + ")");
-  }
+  return ParseJsonChecked(in, path);
 }
 
 std::optional<double> OptionalNumber(const nlohmann::json& j, const std::string& key) {

@@ -11,6 +11,7 @@
 
 #include "capture/camera_rig.h"
 #include "core/error.h"
+#include "core/json_file.h"
 #include "core/log.h"
 #include "core/mesh_io.h"
 #include "core/render.h"
@@ -130,7 +131,7 @@ std::vector<ReportPicture> ReconstructionRenders(const std::string& session, std
   if (IsFile(errors_path)) {
     try {
       std::ifstream in(errors_path);
-      errors = json::parse(in);
+      errors = ParseJsonChecked(in, errors_path);
     } catch (const std::exception& e) {
       *note = "evaluation/reconstruct/vertex_errors.json could not be read (" +
               std::string(e.what()) + "): plain renders.";

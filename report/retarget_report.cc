@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "core/geometry.h"
+#include "core/json_file.h"
 #include "core/render.h"
 #include "core/sequence.h"
 #include "core/session_layout.h"
@@ -60,11 +61,7 @@ std::optional<Image> RetargetPicture(const std::string& session, std::string* ca
   }
   std::ifstream in(dir + "/" + FileName(SessionFile::kRetargetReport));
   json j;
-  try {
-    j = json::parse(in);
-  } catch (const json::exception& e) {
-    throw InvalidInput(dir + "/retarget.json: " + e.what());
-  }
+  j = ParseJsonChecked(in, dir + "/" + FileName(SessionFile::kRetargetReport));
   const std::string sequence = j.at("source").at("sequence");
   const std::string cache = j.at("source").value("cache", std::string());
   if (!fs::exists(sequence) || (!cache.empty() && !fs::exists(cache))) return std::nullopt;
