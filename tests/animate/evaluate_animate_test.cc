@@ -13,6 +13,7 @@
 
 #include "core/image.h"
 #include "synth/synth_session.h"
+#include "tests/support/small_session.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {
@@ -26,24 +27,10 @@ int CountLines(const std::string& text) {
   return n;
 }
 
-// 2 cameras at 160x120, no calibration take, 1000 vertices, a 30-frame speech-like training take
-// and a 10-frame held-out one.
+// The tiny session (tests/support/small_session.h) with a 30-frame speech-like training take and
+// a 10-frame held-out one.
 void MakeSession(const std::string& s) {
-  SynthOptions o;
-  o.vertices = 1000;
-  o.texture_size = 256;
-  o.rig.camera_count = 2;
-  o.rig.width = 160;
-  o.rig.height = 120;
-  o.supersample = 1;
-  o.frames = 30;
-  o.timeline_yaml = "frames: 30\nbuiltin: speech\nseed: 5\n";
-  o.heldout_frames = 10;
-  o.calibration_frames = 0;
-  o.lead_in_frames = 4;
-  o.flash_frame = 2;
-  o.max_offset_frames = 1;
-  RunSynthSession(o, s);
+  RunSynthSession(testing::TinySessionOptions(30, "frames: 30\nbuiltin: speech\nseed: 5\n", 10), s);
 }
 
 TEST(EvaluateAnimateTest, SmallSessionEndToEnd) {

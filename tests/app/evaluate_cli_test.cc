@@ -14,6 +14,7 @@
 #include "core/mesh_io.h"
 #include "core/sequence.h"
 #include "synth/synth_session.h"
+#include "tests/support/small_session.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {
@@ -29,22 +30,9 @@ int CountLines(const std::string& text) {
   return n;
 }
 
-// Two cameras at 160x120, no calibration take (session.yaml gives the true rig), 3 frames.
+// The tiny session (tests/support/small_session.h), 3 frames of the neutral face.
 void MakeSession(const std::string& s) {
-  SynthOptions o;
-  o.vertices = 1000;
-  o.texture_size = 256;
-  o.rig.camera_count = 2;
-  o.rig.width = 160;
-  o.rig.height = 120;
-  o.supersample = 1;
-  o.frames = 3;
-  o.timeline_yaml = "builtin: none\n";
-  o.heldout_frames = 0;
-  o.calibration_frames = 0;
-  o.lead_in_frames = 4;
-  o.flash_frame = 2;
-  o.max_offset_frames = 1;
+  const SynthOptions o = testing::TinySessionOptions(3, "builtin: none\n");
   RunSynthSession(o, s);
   RunCaptureStage(s);
   // The reconstruction: the true sequence (capture's world is the given true rig's).

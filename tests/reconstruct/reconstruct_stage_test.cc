@@ -24,6 +24,7 @@
 #include "reconstruct/register.h"
 #include "synth/synth_session.h"
 #include "tests/support/session_text.h"
+#include "tests/support/small_session.h"
 #include "tests/support/temp_dir.h"
 
 namespace facecap {
@@ -31,25 +32,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// The small session of facecap run's tests (tests/support/small_session.h) with a calibration
+// take, which the stage does not use: the true rig is given.
 SynthOptions Session() {
-  SynthOptions o;
-  o.vertices = 8000;
-  o.texture_size = 1024;
-  o.supersample = 1;
-  o.frames = 6;
-  o.timeline_yaml =
-      "frames: 6\n"
-      "keyframes:\n"
-      "  - {frame: 0, field: jaw_drop, weight: 0}\n"
-      "  - {frame: 5, field: jaw_drop, weight: 0.3}\n"
-      "  - {frame: 0, field: lip_corner_puller_left, weight: 0}\n"
-      "  - {frame: 5, field: lip_corner_puller_left, weight: 0.5}\n";
-  o.heldout_frames = 0;
-  o.calibration_frames = 4;  // not used: the true rig is given
-  o.lead_in_frames = 5;
-  o.flash_frame = 3;
-  o.max_offset_frames = 2;
-  o.seed = 5;
+  SynthOptions o = testing::SmallSessionOptions();
+  o.calibration_frames = 4;
   return o;
 }
 

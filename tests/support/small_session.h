@@ -34,6 +34,28 @@ inline SynthOptions SmallSessionOptions() {
   return o;
 }
 
+// The smallest session a stage runs on: 2 cameras at 160x120, a 1000-vertex face, `frames`
+// frames of `timeline_yaml` (synth/timelines: "builtin: none\n" holds the neutral face),
+// `heldout_frames` held-out frames, no calibration take (session.yaml gives the true rig).
+inline SynthOptions TinySessionOptions(int frames, const std::string& timeline_yaml,
+                                       int heldout_frames = 0) {
+  SynthOptions o;
+  o.vertices = 1000;
+  o.texture_size = 256;
+  o.rig.camera_count = 2;
+  o.rig.width = 160;
+  o.rig.height = 120;
+  o.supersample = 1;
+  o.frames = frames;
+  o.timeline_yaml = timeline_yaml;
+  o.heldout_frames = heldout_frames;
+  o.calibration_frames = 0;
+  o.lead_in_frames = 4;
+  o.flash_frame = 2;
+  o.max_offset_frames = 1;
+  return o;
+}
+
 // Appends the small stage options to SESSION/session.yaml; `check_rig` keeps reconstruct's
 // COLMAP rig check (off: a few seconds less).
 inline void AppendSmallStageOptions(const std::string& session, bool check_rig) {
