@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/option_json.h"
 #include "core/files.h"
 #include "core/json_file.h"
 #include "core/log.h"
@@ -28,15 +29,23 @@ namespace facecap {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
+const OptionTable<AnimateStageOptions>& AnimateStageOptions::Describe() {
+  using O = AnimateStageOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Inherit(AnimateOptions::Describe())
+          .Add("holdout_every", &O::holdout_every, Between(0, 1e6),
+               "fit measured on every r-th tracked frame left out of a first training (0 = none, "
+               "else >= 2); the stored weights use every frame")
+          .Add("max_point_offset_mm", &O::max_point_offset_mm, Above(0, 1e4),
+               "a feature point this far from its vertex in every frame is of another mesh, mm");
+  return table;
+}
+
 void AnimateStageOptions::Check() const {
-  AnimateOptions::Check();
-  if (holdout_every < 0 || holdout_every == 1) {
-    throw InvalidInput("animate: holdout_every must be 0 (none) or at least 2 (got " +
-                       std::to_string(holdout_every) + ")");
-  }
-  if (!(max_point_offset_mm > 0) || !std::isfinite(max_point_offset_mm)) {
-    throw InvalidInput("animate: max_point_offset_mm must be positive (got " +
-                       FormatNumber(max_point_offset_mm) + ")");
+  Describe().CheckRanges(*this, "animate");
+  if (holdout_every == 1) {
+    throw InvalidInput("animate: holdout_every must be 0 (none) or at least 2 (got 1)");
   }
 }
 
@@ -374,11 +383,7 @@ AnimateResult RunAnimate(const AnimateJob& job) {
   const auto& o = job.options;
   json j;
   j["session"] = session;
-  j["options"] = {{"k", o.k},
-                  {"regularization", o.regularization},
-                  {"stable_fraction", o.stable_fraction},
-                  {"holdout_every", o.holdout_every},
-                  {"max_point_offset_mm", o.max_point_offset_mm}};
+  j["options"] = OptionsJson(AnimateStageOptions::Describe(), o);
   j["vertices"] = r.num_vertices;
   j["points"] = r.num_points;
   j["k"] = r.k;

@@ -50,6 +50,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/option_table.h"
 #include "interpolate/influence.h"
 
 namespace facecap {
@@ -66,6 +67,8 @@ struct AnimateStageOptions : AnimateOptions {
   double max_point_offset_mm = 1.0;
   // Throws InvalidInput naming the field and the bad value.
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<AnimateStageOptions>& Describe();
 };
 
 struct AnimateJob {

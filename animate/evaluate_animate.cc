@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/option_json.h"
 #include "core/files.h"
 #include "core/image.h"
 #include "core/json_file.h"
@@ -41,7 +42,36 @@ bool IsFacecapStrategy(const std::string& s) {
 
 }  // namespace
 
+const OptionTable<AnimateEvaluationOptions>& AnimateEvaluationOptions::Describe() {
+  using O = AnimateEvaluationOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("percents", &O::percents, Above(0, 100),
+               "N as % of the vertices (the goals are at 2)")
+          .Add("strategies", &O::strategies,
+               "any of paper-area, paper-motion, rom-greedy, fps, random, deim")
+          .Add("noise_mm", &O::noise_mm, Between(0, 100),
+               "Gaussian noise on every training coordinate, mm (sigma per axis)")
+          .Add("seed", &O::seed, Between(0, 4294967295.0),
+               "seed of the noise and of the random strategy")
+          .Add("rom_test_every", &O::rom_test_every, Between(0, 1e6),
+               "every r-th range-of-motion frame held out of training (0 = none, else >= 2)")
+          .Add("mouth_radius_mm", &O::mouth_radius_mm, Above(0, 1e4),
+               "mouth region: within this of either mouth corner, mm")
+          .Add("eye_radius_mm", &O::eye_radius_mm, Above(0, 1e4),
+               "eye region: within this of any eye corner, mm")
+          .Add("noisy_selection", &O::noisy_selection,
+               "the selections see the noisy training frames (false: the clean ones)")
+          .Nest("animate", &O::animate, AnimateOptions::Describe())
+          .Nest("rbf", &O::rbf, RbfOptions::Describe())
+          .Nest("cut", &O::cut, GeodesicCutOptions::Describe())
+          .Nest("deim", &O::deim, DeimOptions::Describe())
+          .Nest("greedy", &O::greedy, GreedyPlacementOptions::Describe());
+  return table;
+}
+
 void AnimateEvaluationOptions::Check() const {
+  Describe().CheckRanges(*this, "evaluate_animate");
   animate.Check();
   rbf.Check();
   cut.Check();
@@ -50,12 +80,6 @@ void AnimateEvaluationOptions::Check() const {
   analysis.Check();
   range_of_motion.Check();
   if (percents.empty()) throw InvalidInput("evaluate animate: no point counts (percents)");
-  for (const double p : percents) {
-    if (!(p > 0 && p <= 100)) {
-      throw InvalidInput("evaluate animate: a percentage must be in (0, 100] (got " +
-                         FormatNumber(p) + ")");
-    }
-  }
   if (strategies.empty()) throw InvalidInput("evaluate animate: no strategies");
   for (const auto& s : strategies) {
     if (std::find(std::begin(kStrategies), std::end(kStrategies), s) == std::end(kStrategies)) {
@@ -63,16 +87,8 @@ void AnimateEvaluationOptions::Check() const {
                          "' (choose paper-area, paper-motion, rom-greedy, fps, random, deim)");
     }
   }
-  if (!(noise_mm >= 0) || !std::isfinite(noise_mm)) {
-    throw InvalidInput("evaluate animate: noise_mm must be >= 0 (got " + FormatNumber(noise_mm) +
-                       ")");
-  }
-  if (rom_test_every < 0 || rom_test_every == 1) {
-    throw InvalidInput("evaluate animate: rom_test_every must be 0 or at least 2 (got " +
-                       std::to_string(rom_test_every) + ")");
-  }
-  if (!(mouth_radius_mm > 0) || !(eye_radius_mm > 0)) {
-    throw InvalidInput("evaluate animate: region radii must be positive");
+  if (rom_test_every == 1) {
+    throw InvalidInput("evaluate animate: rom_test_every must be 0 or at least 2 (got 1)");
   }
 }
 
@@ -301,21 +317,9 @@ json EvaluationJson(const AnimateEvaluation& e) {
                   {"eyes", "within the radius of any endocanthion / exocanthion (neutral)"}};
   j["geodesic_cut"] = {{"mouth_edges", e.cut_mouth_edges}, {"eye_edges", e.cut_eye_edges}};
   const auto& o = e.options;
-  j["options"] = {{"noise_mm", o.noise_mm},
-                  {"seed", o.seed},
-                  {"rom_test_every", o.rom_test_every},
-                  {"noisy_selection", o.noisy_selection},
-                  {"k", o.animate.k},
-                  {"regularization", o.animate.regularization},
-                  {"stable_fraction", o.animate.stable_fraction},
-                  {"rbf_kernel", RbfKernelName(o.rbf.kernel)},
-                  {"rbf_support", o.rbf.support},
-                  {"cut_mouth", o.cut.mouth},
-                  {"cut_eyes", o.cut.eyes},
-                  {"cut_reach", o.cut.reach},
-                  {"rbf_regularization", o.rbf.regularization},
-                  {"deim_energy", o.deim.energy},
-                  {"training_data", "ground truth (ground_truth/sequence.pc2) + noise"}};
+  j["options"] = OptionsJson(AnimateEvaluationOptions::Describe(), o);
+  j["options"]["cut"]["reach"] = o.cut.reach;
+  j["options"]["training_data"] = "ground truth (ground_truth/sequence.pc2) + noise";
   j["rows"] = json::array();
   for (const auto& r : e.rows) {
     j["rows"].push_back({{"strategy", r.strategy},

@@ -42,6 +42,7 @@
 #include <string>
 #include <vector>
 
+#include "core/option_table.h"
 #include "interpolate/geodesic_cut.h"
 #include "interpolate/greedy_placement.h"
 #include "interpolate/influence.h"
@@ -83,6 +84,8 @@ struct AnimateEvaluationOptions {
   SequenceAnalysisOptions analysis;
   RangeOfMotionOptions range_of_motion;
   void Check() const;  // throws InvalidInput
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<AnimateEvaluationOptions>& Describe();
 };
 
 struct ErrorStats {

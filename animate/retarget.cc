@@ -146,11 +146,29 @@ struct Regions {
 
 }  // namespace
 
+const OptionTable<RetargetOptions>& RetargetOptions::Describe() {
+  using O = RetargetOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("nonrigid_icp", &O::nonrigid_icp,
+               "refine the landmark warp onto the target surface by non-rigid ICP")
+          .Add("align_normals", &O::align_normals,
+               "turn displacements by the source-to-target vertex normal rotation")
+          .Add("align_lids", &O::align_lids,
+               "turn the eyes' displacements by the source-to-target lid axis rotation")
+          .Add("cut", &O::cut,
+               "cut the target's graph along the lips and lids for its dense motion")
+          .Add("max_projection", &O::max_projection, Above(0, 100),
+               "a feature point farther than this from the target surface (x en-en) is dropped")
+          .Nest("rbf", &O::rbf, RbfOptions::Describe(), {"support"});
+  return table;
+}
+
 void RetargetOptions::Check() const {
+  Describe().CheckRanges(*this, "retarget");
   CheckPositive("eye_inner", eye_inner);
   CheckPositive("mouth_inner", mouth_inner);
   CheckPositive("nose_inner", nose_inner);
-  CheckPositive("max_projection", max_projection);
   if (!(eye_outer > eye_inner)) {
     throw InvalidInput("retarget: eye_outer must exceed eye_inner, got " + FormatNumber(eye_outer));
   }

@@ -41,6 +41,7 @@
 
 #include "core/landmarks_file.h"
 #include "core/mesh.h"
+#include "core/option_table.h"
 #include "core/sequence.h"
 #include "export/gltf_export.h"
 #include "interpolate/geodesic_cut.h"
@@ -99,6 +100,8 @@ struct RetargetOptions {
   GeodesicCutOptions cut_options;
   // Throws InvalidInput naming the field and the bad value.
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<RetargetOptions>& Describe();
 };
 
 struct RetargetSource {

@@ -34,16 +34,11 @@ int RunAnimateCommand(int argc, char** argv) {
   app.add_option("--pc2", job.cache, "PC2 with the frames of --sequence")->needs(sequence);
   c3d->excludes(sequence);
   using O = AnimateStageOptions;
-  flags.Add(app, "--k", [](O& o) -> auto& { return o.k; },
-            "Feature points per vertex (needs 3k + 1 tracked frames)");
-  flags.Add(app, "--regularization", [](O& o) -> auto& { return o.regularization; },
-            "Relative ridge term of the weights");
-  flags.Add(app, "--stable-fraction", [](O& o) -> auto& { return o.stable_fraction; },
-            "Share of the feature points that carry the head pose");
-  flags.Add(app, "--holdout-every", [](O& o) -> auto& { return o.holdout_every; },
-            "Measure the fit on every r-th tracked frame left out of a first training (0 = none)");
-  flags.Add(app, "--max-point-offset-mm", [](O& o) -> auto& { return o.max_point_offset_mm; },
-            "Largest distance of a feature point's recorded position from its vertex");
+  flags.Add(app, "--k", "k");
+  flags.Add(app, "--regularization", "regularization");
+  flags.Add(app, "--stable-fraction", "stable_fraction");
+  flags.Add(app, "--holdout-every", "holdout_every");
+  flags.Add(app, "--max-point-offset-mm", "max_point_offset_mm");
   app.add_option("--out", job.out_dir, "Output folder (default SESSION/animate)");
   AddForceFlag(app, &job.force);
   AddLogFlags(app, &quiet, &verbose);

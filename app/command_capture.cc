@@ -21,14 +21,9 @@ int RunCaptureCommand(int argc, char** argv) {
   StageFlags<CaptureOptions> flags;
   bool quiet = false, verbose = false;
   app.add_option("SESSION", session, "Session folder or its session.yaml")->required();
-  flags.Add(app, "--stride", [](CaptureOptions& o) -> auto& { return o.calibration_stride; },
-            "Use every n-th frame of the calibration take");
-  flags.Add(app, "--max-rms-px",
-            [](CaptureOptions& o) -> auto& { return o.calibration.max_rms_px; },
-            "Refuse a calibration whose reprojection RMS exceeds this in any camera");
-  flags.Add(app, "--min-views",
-            [](CaptureOptions& o) -> auto& { return o.calibration.min_views_per_camera; },
-            "Views of the board every camera needs");
+  flags.Add(app, "--stride", "calibration_stride");
+  flags.Add(app, "--max-rms-px", "calibration.max_rms_px");
+  flags.Add(app, "--min-views", "calibration.min_views_per_camera");
   AddLogFlags(app, &quiet, &verbose);
   if (const int code = ParseCommand(app, argc, argv); code >= 0) return code;
   const SessionLock lock(SessionFolderArg(session), SessionAccess::kWrite, "capture");

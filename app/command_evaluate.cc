@@ -40,10 +40,8 @@ int RunEvaluateCommand(int argc, char** argv) {
                           "Output folder (default SESSION/evaluation/reconstruct)");
   bool force = false, animate_force = false;
   AddForceFlag(*reconstruct, &force);
-  flags.Add(*reconstruct, "--coverage-mm", [](O& o) -> auto& { return o.coverage_distance_mm; },
-            "A seen true point is covered within this distance of the reference mesh");
-  flags.Add(*reconstruct, "--colour-limit-mm", [](O& o) -> auto& { return o.colour_limit_mm; },
-            "Error at full colour in the picture (0 = the reference's p95)");
+  flags.Add(*reconstruct, "--coverage-mm", "coverage_distance_mm");
+  flags.Add(*reconstruct, "--colour-limit-mm", "colour_limit_mm");
 
   CLI::App* animate = app.add_subcommand(
       "animate",

@@ -33,32 +33,16 @@ int RunLandmarksCommand(int argc, char** argv) {
                  "Unit of the --mesh coordinates when known: mm, cm, m (the width is then "
                  "measured); default: unknown, mm_per_unit from the width");
   app.add_option("--mm-per-unit", mm_per_unit, "Millimetres per mesh unit when known (--mesh)");
-  flags.Add(app, "--population", [](O& o) -> auto& { return o.population; },
-            "Population of configs/anthropometry.yaml for the intercanthal width");
-  flags.Add(app, "--anthropometry", [](O& o) -> auto& { return o.anthropometry_path; },
-            "Another anthropometry.yaml");
-  flags.Add(app, "--frames", [](O& o) -> auto& { return o.frames; },
-            "Sequence frames used (SESSION)");
-  flags.Add(app, "--upsample", [](O& o) -> auto& { return o.detector.upsample; },
-            "Double the images this many times before face detection (small faces)");
-  flags.Add(app, "--max-residual-px",
-            [](O& o) -> auto& { return o.multiview.triangulation.max_residual_px; },
-            "Drop the worst view while its reprojection residual exceeds this");
-  flags.Add(app, "--max-deviation-mm",
-            [](O& o) -> auto& { return o.multiview.max_frame_deviation_mm; },
-            "Reject a frame's estimate this far from the median over the frames");
-  flags.Add(app, "--max-view-bias-px", [](O& o) -> auto& { return o.multiview.max_view_bias_px; },
-            "Leave out a camera whose detections stay this far (median over the frames, and "
-            "1.5 x the others') from the fused point; 0 = off");
-  flags.Add(app, "--surface-fit", [](O& o) -> auto& { return o.multiview.fit_on_surface; },
-            "After snapping, fit the surface point to the detections (true/false)");
-  flags.Add(app, "--max-surface-distance-mm",
-            [](O& o) -> auto& { return o.multiview.max_surface_distance_mm; },
-            "A triangulated point this far from the mesh is not snapped onto it");
-  flags.Add(app, "--max-rig-distance-mm",
-            [](O& o) -> auto& { return o.multiview.max_rig_distance_mm; },
-            "Where every frame's point lies off the mesh, take the landmark from the views and "
-            "the rig alone if within this distance of the mesh; 0 = off");
+  flags.Add(app, "--population", "population");
+  flags.Add(app, "--anthropometry", "anthropometry_path");
+  flags.Add(app, "--frames", "frames");
+  flags.Add(app, "--upsample", "detector.upsample");
+  flags.Add(app, "--max-residual-px", "multiview.triangulation.max_residual_px");
+  flags.Add(app, "--max-deviation-mm", "multiview.max_frame_deviation_mm");
+  flags.Add(app, "--max-view-bias-px", "multiview.max_view_bias_px");
+  flags.Add(app, "--surface-fit", "multiview.fit_on_surface");
+  flags.Add(app, "--max-surface-distance-mm", "multiview.max_surface_distance_mm");
+  flags.Add(app, "--max-rig-distance-mm", "multiview.max_rig_distance_mm");
   AddLogFlags(app, &quiet, &verbose);
   if (const int code = ParseCommand(app, argc, argv); code >= 0) return code;
   ApplyLogFlags(quiet, verbose);

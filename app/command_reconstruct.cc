@@ -24,33 +24,19 @@ int RunReconstructCommand(int argc, char** argv) {
   std::string session;
   StageFlags<O> flags;
   bool no_rig_check = false, quiet = false, verbose = false;
-  std::string flow = "fine";
   app.add_option("SESSION", session, "Session folder or its session.yaml")->required();
-  flags.Add(app, "--first", [](O& o) -> auto& { return o.first_frame; },
-            "First synchronized frame (the reference); -1 = session.yaml's frames.first");
-  flags.Add(app, "--frames", [](O& o) -> auto& { return o.frame_count; },
-            "Frames to reconstruct; -1 = session.yaml's frames.count");
-  flags.Add(app, "--vertices", [](O& o) -> auto& { return o.cleanup.target_vertices; },
-            "Vertex count of the reference mesh (0 = as Poisson and the trimming leave it)");
+  flags.Add(app, "--first", "first_frame");
+  flags.Add(app, "--frames", "frame_count");
+  flags.Add(app, "--vertices", "cleanup.target_vertices");
   flags.OnGiven(app.add_flag("--no-rig-check", no_rig_check,
                              "Skip COLMAP's check of the rig against the footage (the depth "
                              "range then comes from --min-depth/--max-depth)"),
                 [](O& o) { o.check_rig = false; });
-  flags.Add(app, "--min-depth", [](O& o) -> auto& { return o.stereo.min_depth_mm; },
-            "Nearest depth of the face, mm (without the rig check)");
-  flags.Add(app, "--max-depth", [](O& o) -> auto& { return o.stereo.max_depth_mm; },
-            "Farthest depth of the face, mm (without the rig check)");
-  CLI::Option* flow_option =
-      app.add_option("--flow", flow, "Optical flow: fine (full resolution) or medium (faster)")
-          ->capture_default_str()
-          ->check(CLI::IsMember({"fine", "medium"}));
-  flags.OnGiven(flow_option, [&flow](O& o) {
-    o.tracking.flow_preset = flow == "medium" ? FlowPreset::kMedium : FlowPreset::kFine;
-  });
-  flags.Add(app, "--poisson-depth", [](O& o) -> auto& { return o.poisson.depth; },
-            "Octree depth of Poisson meshing");
-  flags.Add(app, "--colmap", [](O& o) -> auto& { return o.rig_check.run.executable; },
-            "The COLMAP program");
+  flags.Add(app, "--min-depth", "stereo.min_depth_mm");
+  flags.Add(app, "--max-depth", "stereo.max_depth_mm");
+  flags.Add(app, "--flow", "tracking.flow_preset");
+  flags.Add(app, "--poisson-depth", "poisson.depth");
+  flags.Add(app, "--colmap", "rig_check.run.executable");
   AddLogFlags(app, &quiet, &verbose);
   if (const int code = ParseCommand(app, argc, argv); code >= 0) return code;
   const SessionLock lock(SessionFolderArg(session), SessionAccess::kWrite, "reconstruct");

@@ -25,70 +25,45 @@ int RunSelectCommand(int argc, char** argv) {
                    StageOptionsHelp("select") +
                    " Without SESSION: --sequence, --points and --out are needed.",
                "select");
-  using O = SessionSelectOptions;
-  SelectJob job;
+  using O = SelectOptions;
+  SelectInputs inputs;
   StageFlags<O> flags;
   std::string session;
   double mm_per_unit = 0, intercanthal = 0;
-  std::string strategy = "paper", quota = "area", frames, rom = "auto", fit = "quadric",
-              param = "projection";
+  std::string frames;
   bool quiet = false, verbose = false, no_picture = false;
   app.add_option("SESSION", session, "Session folder (or its session.yaml)");
   auto* sequence = app.add_option(
-      "--sequence", job.sequence,
+      "--sequence", inputs.sequence,
       "A mesh (.ply/.obj), a folder of per-frame meshes, or a glob ('f/*.ply')");
   auto* cache =
-      app.add_option("--cache", job.cache, "PC2 point cache with the frames of the --sequence mesh");
+      app.add_option("--cache", inputs.cache, "PC2 point cache with the frames of the --sequence mesh");
   auto* landmarks = app.add_option(
-      "--landmarks", job.landmarks,
+      "--landmarks", inputs.landmarks,
       "landmarks.json: characteristic points (endocanthion_left/right give the scale)");
   auto* scale = app.add_option("--mm-per-unit", mm_per_unit, "Millimetres per mesh unit");
   auto* ic = app.add_option("--intercanthal-mm", intercanthal,
                             "Intercanthal width for the scale (default: configs/anthropometry.yaml)");
-  app.add_option("--population", job.population, "Population of configs/anthropometry.yaml");
-  auto* points = flags.Add(app, "--points", [](O& o) -> auto& { return o.selection.num_points; },
-                           "N, including the characteristic points (SESSION: default 500)");
-  auto* out = app.add_option("--out", job.out_dir, "Output folder");
+  app.add_option("--population", inputs.population, "Population of configs/anthropometry.yaml");
+  auto* points = flags.Add(app, "--points", "selection.num_points");
+  auto* out = app.add_option("--out", inputs.out_dir, "Output folder");
   bool force = false;
   AddForceFlag(app, &force);
-  flags.OnGiven(app.add_option("--strategy", strategy,
-                               "paper, fps (farthest-point), random or rom-greedy (the layout for "
-                               "the training-free interpolant; needs the range of motion)")
-                    ->capture_default_str(),
-                [&strategy](O& o) { o.selection.strategy = ParseSelectionStrategy(strategy); });
-  flags.OnGiven(app.add_option("--quota", quota, "Segment quotas by area (the paper) or motion")
-                    ->capture_default_str(),
-                [&quota](O& o) { o.selection.quota = ParseQuotaMode(quota); });
+  flags.Add(app, "--strategy", "selection.strategy");
+  flags.Add(app, "--quota", "selection.quota");
   app.add_option("--frames", frames, "Frame range a:b (half-open)");
-  flags.Add(app, "--seed", [](O& o) -> auto& { return o.selection.seed; },
-            "Seed of the random strategy");
-  flags.OnGiven(
-      app.add_option("--range-of-motion", rom, "Edge refinement over the frames: auto, on or off")
-          ->capture_default_str(),
-      [&rom](O& o) { o.range_of_motion_mode = ParseRangeOfMotionMode(rom); });
-  flags.Add(app, "--patch-mm", [](O& o) -> auto& { return o.analysis.curvature.patch_mm; },
-            "Curvature patch size, mm");
-  flags.Add(app, "--max-rings", [](O& o) -> auto& { return o.analysis.curvature.max_rings; },
-            "Largest curvature patch");
-  flags.OnGiven(
-      app.add_option("--fit", fit, "Curvature polynomial: quadric or cubic")->capture_default_str(),
-      [&fit](O& o) { o.analysis.curvature.fit = ParseCurvatureFit(fit); });
-  flags.OnGiven(app.add_option("--param", param, "Parameterization: projection or intrinsic")
-                    ->capture_default_str(),
-                [&param](O& o) { o.analysis.curvature.param = ParseParameterization(param); });
-  flags.Add(app, "--flat-sagitta-mm", [](O& o) -> auto& { return o.analysis.hk.flat_sagitta_mm; },
-            "HK zero bands: curvature whose sagitta over the patch is below this is zero");
-  flags.Add(app, "--min-segment-mm2",
-            [](O& o) -> auto& { return o.analysis.segmentation.min_area_mm2; },
-            "Segments smaller than this merge into a neighbour");
-  flags.Add(app, "--greedy-base", [](O& o) -> auto& { return o.greedy.base_fraction; },
-            "rom-greedy: share of N placed as farthest points first");
-  flags.Add(app, "--greedy-growth", [](O& o) -> auto& { return o.greedy.growth; },
-            "rom-greedy: each round grows the layout by at most this factor");
-  flags.Add(app, "--greedy-spacing", [](O& o) -> auto& { return o.greedy.spacing; },
-            "rom-greedy: points of one round at least this many mean spacings apart");
-  flags.Add(app, "--greedy-frames", [](O& o) -> auto& { return o.greedy.max_frames; },
-            "rom-greedy: frames its residual is measured on, at most");
+  flags.Add(app, "--seed", "selection.seed");
+  flags.Add(app, "--range-of-motion", "range_of_motion_mode");
+  flags.Add(app, "--patch-mm", "analysis.curvature.patch_mm");
+  flags.Add(app, "--max-rings", "analysis.curvature.max_rings");
+  flags.Add(app, "--fit", "analysis.curvature.fit");
+  flags.Add(app, "--param", "analysis.curvature.param");
+  flags.Add(app, "--flat-sagitta-mm", "analysis.hk.flat_sagitta_mm");
+  flags.Add(app, "--min-segment-mm2", "analysis.segmentation.min_area_mm2");
+  flags.Add(app, "--greedy-base", "greedy.base_fraction");
+  flags.Add(app, "--greedy-growth", "greedy.growth");
+  flags.Add(app, "--greedy-spacing", "greedy.spacing");
+  flags.Add(app, "--greedy-frames", "greedy.max_frames");
   flags.OnGiven(app.add_flag("--no-picture", no_picture, "Do not render selection.png"),
                 [](O& o) { o.write_picture = false; });
   AddLogFlags(app, &quiet, &verbose);
@@ -122,9 +97,9 @@ int RunSelectCommand(int argc, char** argv) {
                       " writes it)");
       }
     }
-    const std::string population = job.population;
-    job = SessionSelectJob(run.folder, options);
-    job.population = population;
+    const std::string population = inputs.population;
+    inputs = SessionSelectInputs(run.folder);
+    inputs.population = population;
   } else {
     for (CLI::Option* needed : {sequence, points, out}) {
       if (needed->count() == 0) {
@@ -135,16 +110,15 @@ int RunSelectCommand(int argc, char** argv) {
       }
     }
     options = flags.Defaults();
-    ApplySelectOptions(options, &job);
   }
-  if (scale->count() > 0) job.mm_per_unit = mm_per_unit;
-  if (ic->count() > 0) job.intercanthal_mm = intercanthal;
-  if (!frames.empty()) job.frames = FrameRange::Parse(frames);
-  job.force = force;
-  const SelectResult result = RunSelectJob(job);
+  if (scale->count() > 0) inputs.mm_per_unit = mm_per_unit;
+  if (ic->count() > 0) inputs.intercanthal_mm = intercanthal;
+  if (!frames.empty()) inputs.frames = FrameRange::Parse(frames);
+  inputs.force = force;
+  const SelectResult result = RunSelect(inputs, options);
   if (!quiet) std::printf("%s", result.ToText().c_str());
   std::printf("wrote %s/{feature_points.json,segments.ply,curvature.ply,report.json%s}\n",
-              job.out_dir.c_str(), job.write_picture ? ",selection.png" : "");
+              inputs.out_dir.c_str(), options.write_picture ? ",selection.png" : "");
   return 0;
 }
 

@@ -71,15 +71,16 @@ int main(int argc, char** argv) {
     std::vector<double> read, analysis, refine, select, total, cpu;
     int segments = 0;
     for (int run = 0; run < runs; ++run) {
-      facecap::SelectJob job;
-      job.sequence = mesh;
-      job.cache = cache;
-      job.landmarks = landmarks;
-      job.selection.num_points = 1000;
-      job.out_dir = dir + "/out";
+      facecap::SelectInputs inputs;
+      facecap::SelectOptions options;
+      inputs.sequence = mesh;
+      inputs.cache = cache;
+      inputs.landmarks = landmarks;
+      options.selection.num_points = 1000;
+      inputs.out_dir = dir + "/out";
       facecap::Stopwatch watch;
       const double cpu_before = facecap::bench::CpuSeconds();
-      const facecap::SelectResult r = facecap::ComputeSelection(job);
+      const facecap::SelectResult r = facecap::ComputeSelection(inputs, options);
       total.push_back(watch.Seconds());
       cpu.push_back(facecap::bench::CpuSeconds() - cpu_before);
       read.push_back(r.seconds_read);

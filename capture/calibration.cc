@@ -425,35 +425,34 @@ std::vector<CameraDetections> DetectCalibrationFootage(
   return detections;
 }
 
+const OptionTable<CalibrationOptions>& CalibrationOptions::Describe() {
+  using O = CalibrationOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("min_corners_per_view", &O::min_corners_per_view, Between(4, 100000),
+               "a frame is a view when at least this many board corners are found")
+          .Add("min_views_per_camera", &O::min_views_per_camera, Between(3, 100000),
+               "views of the board every camera needs")
+          .Add("max_initialization_views", &O::max_initialization_views, Between(3, 100000),
+               "views used by cv::calibrateCamera to initialise each camera")
+          .Add("max_rms_px", &O::max_rms_px, Above(0, 1000),
+               "refuse a calibration whose reprojection RMS exceeds this in any camera, px")
+          .Add("robust_loss_px", &O::robust_loss_px, Above(0, 1000),
+               "Huber loss scale of the bundle adjustment, px")
+          .Add("outlier_px", &O::outlier_px, Between(0, 1000),
+               "corners beyond this error are dropped and the adjustment repeated (0 = keep)")
+          .Add("fix_k3", &O::fix_k3, "hold k3 (the r^6 term) at 0")
+          .Add("fix_tangential", &O::fix_tangential, "hold p1 and p2 (tangential distortion) at 0")
+          .Add("max_iterations", &O::max_iterations, Between(1, 100000),
+               "iteration limit of each bundle adjustment")
+          .Add("world_board_frame", &O::world_board_frame, Between(-1, 1e9),
+               "world frame: -1 = camera 0's; k = the board in calibration frame k");
+  return table;
+}
+
 void CalibrationOptions::Check() const {
-  auto fail = [](const std::string& what) { throw InvalidInput("calibration option " + what); };
   board.Check();
-  if (min_corners_per_view < 4) {
-    fail("min_corners_per_view must be at least 4, got " + std::to_string(min_corners_per_view));
-  }
-  if (min_views_per_camera < 3) {
-    fail("min_views_per_camera must be at least 3, got " + std::to_string(min_views_per_camera));
-  }
-  if (max_initialization_views < 3) {
-    fail("max_initialization_views must be at least 3, got " +
-         std::to_string(max_initialization_views));
-  }
-  if (!(max_rms_px > 0.0) || !std::isfinite(max_rms_px)) {
-    fail("max_rms_px must be positive and finite, got " + FormatNumber(max_rms_px));
-  }
-  if (!(robust_loss_px > 0.0) || !std::isfinite(robust_loss_px)) {
-    fail("robust_loss_px must be positive and finite, got " + FormatNumber(robust_loss_px));
-  }
-  if (!(outlier_px >= 0.0) || !std::isfinite(outlier_px)) {
-    fail("outlier_px must be 0 (keep every corner) or positive, got " + FormatNumber(outlier_px));
-  }
-  if (max_iterations < 1) {
-    fail("max_iterations must be at least 1, got " + std::to_string(max_iterations));
-  }
-  if (world_board_frame < -1) {
-    fail("world_board_frame must be -1 (camera 0's frame) or a frame index, got " +
-         std::to_string(world_board_frame));
-  }
+  Describe().CheckRanges(*this, "calibration");
 }
 
 RigCalibration CalibrateRigFromDetections(const std::vector<CameraDetections>& detections,

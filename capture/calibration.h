@@ -37,6 +37,7 @@
 #include "capture/camera_rig.h"
 #include "capture/charuco_board.h"
 #include "core/image.h"
+#include "core/option_table.h"
 #include "core/rigid.h"
 
 namespace facecap {
@@ -128,6 +129,8 @@ struct CalibrationOptions {
 
   // Throws InvalidInput naming the field and the bad value (and for invalid board options).
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<CalibrationOptions>& Describe();
 };
 
 // How the calibration went, per camera.

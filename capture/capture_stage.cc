@@ -21,13 +21,21 @@ namespace facecap {
 
 namespace fs = std::filesystem;
 
+const OptionTable<CaptureOptions>& CaptureOptions::Describe() {
+  using O = CaptureOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("calibration_stride", &O::calibration_stride, Between(1, 1000),
+               "use every n-th synchronized frame of the calibration take")
+          .Nest("sync", &O::sync, SyncOptions::Describe())
+          .Nest("calibration", &O::calibration, CalibrationOptions::Describe());
+  return table;
+}
+
 void CaptureOptions::Check() const {
+  Describe().CheckRanges(*this, "capture");
   sync.Check();
   calibration.Check();
-  if (calibration_stride < 1 || calibration_stride > 1000) {
-    throw InvalidInput("capture option calibration_stride = " + std::to_string(calibration_stride) +
-                       ": must be in [1, 1000]");
-  }
 }
 
 std::string CaptureResult::ToText() const {

@@ -18,6 +18,7 @@
 #include "capture/calibration.h"
 #include "capture/session.h"
 #include "capture/sync.h"
+#include "core/option_table.h"
 
 namespace facecap {
 
@@ -30,6 +31,8 @@ struct CaptureOptions {
 
   // Throws InvalidInput naming the field.
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<CaptureOptions>& Describe();
 };
 
 struct CaptureResult {

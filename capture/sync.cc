@@ -13,23 +13,24 @@
 
 namespace facecap {
 
-void SyncOptions::Check() const {
-  auto require = [](bool ok, const char* field, double value, const char* rule) {
-    if (!ok) {
-      throw InvalidInput(std::string("sync option ") + field + " = " + FormatNumber(value) +
-                         ": " + rule);
-    }
-  };
-  require(min_flash_ratio > 1 && min_flash_ratio < 10, "min_flash_ratio", min_flash_ratio,
-          "must be in (1, 10)");
-  require(min_flash_dominance >= 1 && min_flash_dominance < 100, "min_flash_dominance",
-          min_flash_dominance, "must be in [1, 100)");
-  require(max_offset_frames >= 0 && max_offset_frames <= 10000, "max_offset_frames",
-          max_offset_frames, "must be in [0, 10000]");
-  require(min_correlation > 0 && min_correlation <= 1, "min_correlation", min_correlation,
-          "must be in (0, 1]");
-  require(sample_step >= 1 && sample_step <= 64, "sample_step", sample_step, "must be in [1, 64]");
+const OptionTable<SyncOptions>& SyncOptions::Describe() {
+  using O = SyncOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("min_flash_ratio", &O::min_flash_ratio, OptionRange{1, 10, true, true},
+               "a flash is a frame this many times as bright as its brighter neighbour")
+          .Add("min_flash_dominance", &O::min_flash_dominance, OptionRange{1, 100, false, true},
+               "... standing out this many times as much as any other frame")
+          .Add("max_offset_frames", &O::max_offset_frames, Between(0, 10000),
+               "brightness sync: lags searched, +-frames")
+          .Add("min_correlation", &O::min_correlation, Above(0, 1),
+               "brightness sync: the lowest normalised correlation accepted")
+          .Add("sample_step", &O::sample_step, Between(1, 64),
+               "brightness is sampled on every step-th pixel of every step-th row");
+  return table;
 }
+
+void SyncOptions::Check() const { Describe().CheckRanges(*this, "sync"); }
 
 void SyncResult::CheckRange(int first_frame, int count) const {
   const int end = first_frame + count - 1;

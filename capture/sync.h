@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "capture/session.h"
+#include "core/option_table.h"
 
 namespace facecap {
 
@@ -41,6 +42,8 @@ struct SyncOptions {
 
   // Throws InvalidInput naming the field.
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<SyncOptions>& Describe();
 };
 
 struct CameraSync {

@@ -10,13 +10,6 @@
 namespace facecap {
 namespace {
 
-// The options keep the names they have in the tracker's options (TrackingOptions::triangulation).
-void Require(bool condition, const std::string& field, double value, const std::string& rule) {
-  if (!condition) {
-    throw InvalidInput("tracking option " + field + " = " + FormatNumber(value) + ": " + rule);
-  }
-}
-
 // The distorted pixel of a camera-frame point and d pixel / d point_in_camera (2 x 3).
 Eigen::Vector2d ProjectWithJacobian(const Camera& camera, const Eigen::Vector3d& p_cam,
                                     Eigen::Matrix<double, 2, 3>* jacobian) {
@@ -47,13 +40,19 @@ Eigen::Vector2d ProjectWithJacobian(const Camera& camera, const Eigen::Vector3d&
 
 }  // namespace
 
-void TriangulationOptions::Check() const {
-  Require(min_views >= 2, "triangulation.min_views", min_views, "must be at least 2");
-  Require(std::isfinite(max_residual_px) && max_residual_px > 0, "triangulation.max_residual_px",
-          max_residual_px, "must be positive");
-  Require(gauss_newton_iterations >= 0 && gauss_newton_iterations <= 100,
-          "triangulation.gauss_newton_iterations", gauss_newton_iterations, "must be in [0, 100]");
+const OptionTable<TriangulationOptions>& TriangulationOptions::Describe() {
+  using O = TriangulationOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("min_views", &O::min_views, Between(2, 64), "views a triangulated point needs")
+          .Add("max_residual_px", &O::max_residual_px, Above(0, 1e4),
+               "drop the worst view while its reprojection residual exceeds this, px")
+          .Add("gauss_newton_iterations", &O::gauss_newton_iterations, Between(0, 100),
+               "Gauss-Newton iterations of the triangulation");
+  return table;
 }
+
+void TriangulationOptions::Check() const { Describe().CheckRanges(*this, "triangulation"); }
 
 TriangulatedPoint TriangulatePoint(const CameraRig& rig,
                                    const std::vector<PointObservation>& observations,

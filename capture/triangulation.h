@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "capture/camera_rig.h"
+#include "core/option_table.h"
 
 namespace facecap {
 
@@ -23,6 +24,8 @@ struct TriangulationOptions {
 
   // Throws InvalidInput naming the field and the bad value.
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<TriangulationOptions>& Describe();
 };
 
 // One camera's observation of a point: the distorted pixel (OpenCV convention).

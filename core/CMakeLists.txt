@@ -12,6 +12,8 @@ add_library(facecap_core
   mesh.cc
   mesh_check.cc
   mesh_io.cc
+  option_json.cc
+  option_table.cc
   output_folder.cc
   ply.cc
   process.cc

@@ -86,15 +86,24 @@ void PatchDijkstra(const VertexAdjacency& adjacency, const PositionsD& positions
 
 }  // namespace
 
+const OptionTable<CurvatureOptions>& CurvatureOptions::Describe() {
+  using O = CurvatureOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("patch_mm", &O::patch_mm, Above(0), "curvature patch diameter, mm")
+          .Add("max_rings", &O::max_rings, Between(1, 20), "largest curvature patch")
+          .Choice("fit", &O::fit,
+                  {{"quadric", CurvatureFit::kQuadric}, {"cubic", CurvatureFit::kCubic}},
+                  "curvature polynomial")
+          .Choice("param", &O::param,
+                  {{"projection", Parameterization::kProjection},
+                   {"intrinsic", Parameterization::kIntrinsic}},
+                  "curvature parameterization");
+  return table;
+}
+
 void CurvatureOptions::Check() const {
-  if (!(patch_mm > 0) || !std::isfinite(patch_mm)) {
-    throw InvalidInput("curvature patch_mm must be a positive length in mm, got " +
-                       std::to_string(patch_mm));
-  }
-  if (max_rings < 1 || max_rings > 20) {
-    throw InvalidInput("curvature max_rings must be between 1 and 20, got " +
-                       std::to_string(max_rings));
-  }
+  Describe().CheckRanges(*this, "curvature");
   if (!(weight_sigma >= 0) || !std::isfinite(weight_sigma)) {
     throw InvalidInput("curvature weight_sigma must be >= 0 (0 = uniform), got " +
                        std::to_string(weight_sigma));

@@ -24,6 +24,7 @@
 
 #include "core/geometry.h"
 #include "core/mesh.h"
+#include "core/option_table.h"
 
 namespace facecap {
 
@@ -64,6 +65,8 @@ struct CurvatureOptions {
 
   // Throws InvalidInput naming the field and its bad value.
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<CurvatureOptions>& Describe();
 };
 
 std::string ToString(CurvatureFit fit);

@@ -68,25 +68,36 @@ std::vector<std::string> ParseExportFormats(const std::string& text) {
   return formats;
 }
 
-void ExportJob::Check() const {
+const OptionTable<ExportOptions>& ExportOptions::Describe() {
+  using O = ExportOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("formats", &O::formats, "comma-separated: c3d, pc2, glb, obj, ply")
+          .Choice("sequence", &O::sequence,
+                  {{"reconstruct", "reconstruct"}, {"animate", "animate"}},
+                  "the tracked sequence or animate/'s reconstruction from the points")
+          .Add(
+              "max_point_offset_mm", &O::max_point_offset_mm, Above(0, 1e4),
+              "c3d: a feature point this far from its vertex in every frame is of another mesh, mm")
+          .Nest("glb", &O::glb, GlbOptions::Describe());
+  return table;
+}
+
+void ExportOptions::Check() const {
+  Describe().CheckRanges(*this, "export");
+  ParseExportFormats(formats);
+  glb.Check();
+}
+
+void ExportInputs::Check() const {
   if (session.empty()) throw InvalidInput("no session folder");
-  std::error_code ec;
   RequireFolder(session, "session folder");
-  if (formats.empty()) throw InvalidInput("no export format: give --format c3d,pc2,glb[,obj]");
-  for (const auto& f : formats) {
-    if (!kFormats.count(f)) throw InvalidInput("unknown export format '" + f + "'");
-  }
   if (frames_per_second && !(*frames_per_second > 0 && *frames_per_second <= 1000)) {
     throw InvalidInput("--fps must be in (0, 1000], not " + FormatNumber(*frames_per_second));
   }
   if (mm_per_unit && !(*mm_per_unit > 0 && std::isfinite(*mm_per_unit))) {
     throw InvalidInput("--mm-per-unit must be positive, not " + FormatNumber(*mm_per_unit));
   }
-  if (!(max_point_offset_mm > 0)) {
-    throw InvalidInput("max_point_offset_mm must be positive, not " +
-                       FormatNumber(max_point_offset_mm));
-  }
-  glb.Check();
 }
 
 std::string ExportResult::ToText() const {
@@ -116,39 +127,46 @@ std::string ExportResult::ToText() const {
   return out.str();
 }
 
-ExportResult RunExport(const ExportJob& job) {
-  job.Check();
-  const std::string session = fs::path(job.session).lexically_normal().string();
-  const bool default_sequence = job.sequence.empty();
+ExportResult RunExport(const ExportInputs& inputs, const ExportOptions& options) {
+  inputs.Check();
+  options.Check();
+  const std::vector<std::string> formats = ParseExportFormats(options.formats);
+  const std::string session = fs::path(inputs.session).lexically_normal().string();
+  const bool default_sequence = inputs.sequence.empty();
+  const bool animated = options.sequence == "animate";
   const std::string sequence_path =
-      default_sequence ? SessionPath(session, SessionFile::kSequence) : job.sequence;
+      default_sequence
+          ? SessionPath(session, animated ? SessionFile::kAnimatedSequence : SessionFile::kSequence)
+          : inputs.sequence;
   const std::string cache_path =
-      !job.cache.empty()
-          ? job.cache
-          : (default_sequence ? SessionPath(session, SessionFile::kSequenceCache) : "");
+      !inputs.cache.empty() ? inputs.cache
+      : default_sequence
+          ? SessionPath(session,
+                        animated ? SessionFile::kAnimatedCache : SessionFile::kSequenceCache)
+          : "";
   if (default_sequence && !FileExists(sequence_path)) {
-    throw IoError("no sequence to export: " + sequence_path +
-                  " does not exist (run facecap reconstruct, or give --sequence)");
+    throw IoError("no sequence to export: " + sequence_path + " does not exist (run facecap " +
+                  (animated ? "animate" : "reconstruct") + ", or give --sequence)");
   }
   if (!cache_path.empty() && !FileExists(cache_path)) {
     throw IoError("point cache " + cache_path + " does not exist");
   }
-  const bool want_c3d = Has(job.formats, "c3d");
-  const std::string points_path = job.feature_points.empty()
+  const bool want_c3d = Has(formats, "c3d");
+  const std::string points_path = inputs.feature_points.empty()
                                       ? SessionPath(session, SessionFile::kFeaturePoints)
-                                      : job.feature_points;
+                                      : inputs.feature_points;
   if (want_c3d && !FileExists(points_path)) {
     throw IoError("c3d needs feature points: " + points_path +
                   " does not exist (run facecap select, or give --feature-points)");
   }
 
   const std::string out_dir =
-      job.out_dir.empty() ? SessionPath(session, SessionFolder::kExport) : job.out_dir;
+      inputs.out_dir.empty() ? SessionPath(session, SessionFolder::kExport) : inputs.out_dir;
   const OutputFolderOptions out_options{"export",
-                                        job.force,
+                                        inputs.force,
                                         {sequence_path, cache_path, want_c3d ? points_path : ""},
                                         false,
-                                        job.out_dir.empty() ? "" : "--out"};
+                                        inputs.out_dir.empty() ? "" : "--out"};
   {
     const fs::path parent = fs::absolute(out_dir).lexically_normal().parent_path();
     if (fs::is_directory(parent)) CheckOutputFolder(out_dir, out_options);  // before the work
@@ -161,8 +179,8 @@ ExportResult RunExport(const ExportJob& job) {
   result.num_vertices = sequence.num_vertices();
   if (!cache_path.empty()) result.start_frame = ReadPc2StartFrame(cache_path);
 
-  if (job.frames_per_second) {
-    result.frames_per_second = *job.frames_per_second;
+  if (inputs.frames_per_second) {
+    result.frames_per_second = *inputs.frames_per_second;
     result.rate_source = "--fps";
   } else if (const auto rate = SessionRate(session)) {
     result.frames_per_second = *rate;
@@ -174,12 +192,12 @@ ExportResult RunExport(const ExportJob& job) {
   sequence.set_sample_rate(static_cast<float>(result.frames_per_second));
 
   FeaturePointsFile points;
-  double mm_per_unit = job.mm_per_unit.value_or(1.0);
+  double mm_per_unit = inputs.mm_per_unit.value_or(1.0);
   if (want_c3d) {
     points = ReadFeaturePoints(points_path);
     if (points.points.empty()) throw InvalidInput(points_path + " lists no feature points");
-    if (!job.mm_per_unit) mm_per_unit = points.mm_per_unit;
-    CheckFeaturePointsFit(points, sequence, job.max_point_offset_mm / mm_per_unit, points_path,
+    if (!inputs.mm_per_unit) mm_per_unit = points.mm_per_unit;
+    CheckFeaturePointsFit(points, sequence, options.max_point_offset_mm / mm_per_unit, points_path,
                           sequence_path);
     result.num_points = static_cast<int>(points.points.size());
   }
@@ -220,19 +238,19 @@ ExportResult RunExport(const ExportJob& job) {
     WriteC3d(staging.File("feature_points.c3d"), t);
     record("feature_points.c3d");
   }
-  if (Has(job.formats, "pc2")) {
+  if (Has(formats, "pc2")) {
     WriteMesh(staging.File("sequence.ply"), sequence.FrameMesh(0));
     WriteSequencePc2(staging.File("sequence.pc2"), sequence, result.start_frame);
     record("sequence.ply");
     record("sequence.pc2");
   }
-  if (Has(job.formats, "glb")) {
+  if (Has(formats, "glb")) {
     result.glb = WriteGlb(staging.File("sequence.glb"), sequence, mm_per_unit,
-                          result.frames_per_second, job.glb);
+                          result.frames_per_second, options.glb);
     record("sequence.glb");
   }
   for (const char* format : {"obj", "ply"}) {
-    if (!Has(job.formats, format)) continue;
+    if (!Has(formats, format)) continue;
     fs::create_directories(staging.File(format), ec);
     if (ec) throw IoError("cannot create " + staging.File(format) + ": " + ec.message());
     for (int f = 0; f < sequence.num_frames(); ++f) {

@@ -19,6 +19,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/option_table.h"
 #include "export/gltf_export.h"
 
 namespace facecap {
@@ -27,23 +28,36 @@ namespace facecap {
 // (known: c3d, pc2, glb, obj, ply) or an empty list.
 std::vector<std::string> ParseExportFormats(const std::string& text);
 
-struct ExportJob {
-  std::string session;               // the session folder
-  std::vector<std::string> formats;  // see ParseExportFormats
-  std::string out_dir;               // empty: SESSION/export
-  bool force = false;                // write into an out_dir with other files, beside them
-  std::string sequence;              // empty: SESSION/reconstruct/sequence.ply
-  std::string cache;                 // empty: SESSION/reconstruct/sequence.pc2 with the default
-                                     // sequence, none with a given one
-  std::string feature_points;        // empty: SESSION/select/feature_points.json
+// What the stage reads and where it writes (`facecap export`'s arguments; facecap run: the
+// session's defaults).
+struct ExportInputs {
+  std::string session;         // the session folder
+  std::string out_dir;         // empty: SESSION/export
+  bool force = false;          // write into an out_dir with other files, beside them
+  std::string sequence;        // empty: the session's (ExportOptions::sequence)
+  std::string cache;           // empty: the session sequence's PC2 with the default sequence,
+                               // none with a given one
+  std::string feature_points;  // empty: SESSION/select/feature_points.json
   std::optional<double> frames_per_second;
   // Millimetres per sequence unit; default: feature_points.json's mm_per_unit (with c3d), else 1.
   std::optional<double> mm_per_unit;
+  void Check() const;  // throws InvalidInput
+};
+
+// How the stage exports: session.yaml's export: section and `facecap export`'s flags.
+struct ExportOptions {
+  // Comma-separated: c3d, pc2, glb, obj, ply (ParseExportFormats).
+  std::string formats = "c3d,pc2,glb";
+  // The session's sequence when the inputs name none: "reconstruct" (reconstruct/, the tracked
+  // one) or "animate" (animate/'s reconstruction from the feature points).
+  std::string sequence = "reconstruct";
   // A feature point whose recorded position is farther than this from its vertex in every frame
   // means the points belong to another mesh (mm).
   double max_point_offset_mm = 1.0;
   GlbOptions glb;
   void Check() const;  // throws InvalidInput
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<ExportOptions>& Describe();
 };
 
 struct ExportResult {
@@ -62,6 +76,6 @@ struct ExportResult {
 // Reads the inputs, checks them, writes every requested format into out_dir. Nothing is written
 // unless everything succeeded. Throws IoError (missing inputs), InvalidInput (formats, options,
 // bad files) or TopologyError (feature points of another mesh, frames of other connectivity).
-ExportResult RunExport(const ExportJob& job);
+ExportResult RunExport(const ExportInputs& inputs, const ExportOptions& options);
 
 }  // namespace facecap

@@ -76,21 +76,22 @@ std::vector<double> NodeRotation(const std::string& up) {
 
 }  // namespace
 
-void GlbOptions::Check() const {
-  if (frame_stride < 1) {
-    throw InvalidInput("glb frame_stride must be at least 1, not " + std::to_string(frame_stride));
-  }
-  if (!(sparse_epsilon_mm >= 0) || !std::isfinite(sparse_epsilon_mm)) {
-    throw InvalidInput("glb sparse_epsilon_mm must be >= 0, not " +
-                       FormatNumber(sparse_epsilon_mm));
-  }
-  if (up != "+y" && up != "-y" && up != "+z") {
-    throw InvalidInput("glb up axis '" + up + "': use +y, -y or +z");
-  }
-  if (interpolation != "linear" && interpolation != "step") {
-    throw InvalidInput("glb interpolation '" + interpolation + "': use linear or step");
-  }
+const OptionTable<GlbOptions>& GlbOptions::Describe() {
+  using O = GlbOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("frame_stride", &O::frame_stride, Between(1, 1e6),
+               "glb: every k-th frame (and the last) becomes a morph target")
+          .Add("sparse_epsilon_mm", &O::sparse_epsilon_mm, Between(0, 1e4),
+               "glb: displacements shorter than this are dropped (0 = lossless), mm")
+          .Choice("up", &O::up, {{"+y", "+y"}, {"-y", "-y"}, {"+z", "+z"}},
+                  "glb: the world axis that is up")
+          .Choice("interpolation", &O::interpolation, {{"linear", "linear"}, {"step", "step"}},
+                  "glb: linear blends between keys or each frame held");
+  return table;
 }
+
+void GlbOptions::Check() const { Describe().CheckRanges(*this, "glb"); }
 
 GlbStats WriteGlb(const std::string& path, const MeshSequence& sequence, double mm_per_unit,
                   double frames_per_second, const GlbOptions& options) {

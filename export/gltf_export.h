@@ -19,6 +19,7 @@
 #include <cstddef>
 #include <string>
 
+#include "core/option_table.h"
 #include "core/sequence.h"
 
 namespace facecap {
@@ -36,6 +37,8 @@ struct GlbOptions {
   // "linear" (smooth blends between keys) or "step" (each frame held until the next key).
   std::string interpolation = "linear";
   void Check() const;  // throws InvalidInput naming the field
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<GlbOptions>& Describe();
 };
 
 struct GlbStats {

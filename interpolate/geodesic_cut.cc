@@ -8,6 +8,17 @@
 
 namespace facecap {
 
+const OptionTable<GeodesicCutOptions>& GeodesicCutOptions::Describe() {
+  using O = GeodesicCutOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("mouth", &O::mouth,
+               "geodesics cut along the lip line (interpolate/geodesic_cut.h; measured worse on "
+               "the synthetic face, docs/animate.md)")
+          .Add("eyes", &O::eyes, "geodesics cut along each lid line");
+  return table;
+}
+
 void GeodesicCutOptions::Check() const {
   if (!(reach > 0) || !std::isfinite(reach)) {
     throw InvalidInput("geodesic cut: reach must be positive (got " + FormatNumber(reach) + ")");

@@ -35,6 +35,7 @@
 #include "core/geometry.h"
 #include "core/landmarks_file.h"
 #include "core/mesh.h"
+#include "core/option_table.h"
 
 namespace facecap {
 
@@ -46,6 +47,8 @@ struct GeodesicCutOptions {
   // between the corners).
   double reach = 0.5;
   void Check() const;  // throws InvalidInput
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<GeodesicCutOptions>& Describe();
 };
 
 struct GeodesicCut {

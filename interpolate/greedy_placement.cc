@@ -16,22 +16,22 @@
 
 namespace facecap {
 
-void GreedyPlacementOptions::Check() const {
-  if (!(base_fraction >= 0 && base_fraction <= 1)) {
-    throw InvalidInput("rom-greedy: base_fraction must be in [0, 1] (got " +
-                       FormatNumber(base_fraction) + ")");
-  }
-  if (!(growth > 1) || !std::isfinite(growth)) {
-    throw InvalidInput("rom-greedy: growth must be > 1 (got " + FormatNumber(growth) + ")");
-  }
-  if (!(spacing >= 0) || !std::isfinite(spacing)) {
-    throw InvalidInput("rom-greedy: spacing must be >= 0 (got " + FormatNumber(spacing) + ")");
-  }
-  if (max_frames < 1) {
-    throw InvalidInput("rom-greedy: max_frames must be at least 1 (got " +
-                       std::to_string(max_frames) + ")");
-  }
+const OptionTable<GreedyPlacementOptions>& GreedyPlacementOptions::Describe() {
+  using O = GreedyPlacementOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("base_fraction", &O::base_fraction, Between(0, 1),
+               "rom-greedy: share of N placed as farthest points before the residual rounds")
+          .Add("growth", &O::growth, Above(1, 100),
+               "rom-greedy: each round grows the layout by at most this factor")
+          .Add("spacing", &O::spacing, Between(0, 100),
+               "rom-greedy: points added in one round at least this many mean spacings apart")
+          .Add("max_frames", &O::max_frames, Between(1, 1e6),
+               "rom-greedy: frames (denoised, evenly subsampled) its residual is measured on");
+  return table;
 }
+
+void GreedyPlacementOptions::Check() const { Describe().CheckRanges(*this, "rom-greedy"); }
 
 GreedyFrames PrepareGreedyFrames(const PositionsD& neutral, const std::vector<PositionsD>& frames,
                                  const GreedyPlacementOptions& options) {

@@ -34,6 +34,7 @@
 
 #include "core/geometry.h"
 #include "core/mesh.h"
+#include "core/option_table.h"
 #include "interpolate/rbf.h"
 
 namespace facecap {
@@ -56,6 +57,8 @@ struct GreedyPlacementOptions {
   // PCA denoising of the training frames (false: the raw aligned frames).
   bool denoise = true;
   void Check() const;  // throws InvalidInput
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<GreedyPlacementOptions>& Describe();
 };
 
 // The N-independent part: the selection frames.

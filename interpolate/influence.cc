@@ -17,19 +17,21 @@
 
 namespace facecap {
 
-void AnimateOptions::Check() const {
-  if (k < 1 || k > 64) {
-    throw InvalidInput("animate: k must be in [1, 64] (got " + std::to_string(k) + ")");
-  }
-  if (!(regularization >= 0) || !std::isfinite(regularization)) {
-    throw InvalidInput("animate: regularization must be finite and >= 0 (got " +
-                       FormatNumber(regularization) + ")");
-  }
-  if (!(stable_fraction > 0 && stable_fraction <= 1)) {
-    throw InvalidInput("animate: stable_fraction must be in (0, 1] (got " +
-                       FormatNumber(stable_fraction) + ")");
-  }
+const OptionTable<AnimateOptions>& AnimateOptions::Describe() {
+  using O = AnimateOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("k", &O::k, Between(1, 64),
+               "feature points each vertex depends on (its k geodesically nearest; needs 3k + 1 "
+               "tracked frames)")
+          .Add("regularization", &O::regularization, Between(0, 1e6),
+               "relative ridge term of the weights (0 = plain least squares)")
+          .Add("stable_fraction", &O::stable_fraction, Above(0, 1),
+               "share of the feature points (the least moving) that carry the head pose");
+  return table;
 }
+
+void AnimateOptions::Check() const { Describe().CheckRanges(*this, "animate"); }
 
 namespace {
 

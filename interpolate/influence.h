@@ -22,6 +22,7 @@
 
 #include "core/geometry.h"
 #include "core/mesh.h"
+#include "core/option_table.h"
 #include "core/rigid.h"
 #include "core/sequence.h"
 
@@ -41,6 +42,8 @@ struct AnimateOptions {
   double stable_fraction = 0.25;
   // Throws InvalidInput naming the field and the bad value.
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<AnimateOptions>& Describe();
 };
 
 // Feature-point trajectories: frames[f] is #points by 3 (row i = feature point i), world frame.

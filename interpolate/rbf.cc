@@ -37,15 +37,23 @@ RbfKernel ParseRbfKernel(const std::string& name) {
                      "' (choose biharmonic, wendland-euclidean, wendland-geodesic)");
 }
 
-void RbfOptions::Check() const {
-  if (!(support > 0) || !std::isfinite(support)) {
-    throw InvalidInput("rbf: support must be positive (got " + FormatNumber(support) + ")");
-  }
-  if (!(regularization >= 0) || !std::isfinite(regularization)) {
-    throw InvalidInput("rbf: regularization must be >= 0 (got " + FormatNumber(regularization) +
-                       ")");
-  }
+const OptionTable<RbfOptions>& RbfOptions::Describe() {
+  using O = RbfOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Choice("kernel", &O::kernel,
+                  {{"biharmonic", RbfKernel::kBiharmonic},
+                   {"wendland-euclidean", RbfKernel::kWendlandEuclidean},
+                   {"wendland-geodesic", RbfKernel::kWendlandGeodesic}},
+                  "kernel of the training-free interpolant")
+          .Add("support", &O::support, Above(0, 100),
+               "Wendland kernels: support radius in mean feature-point spacings")
+          .Add("regularization", &O::regularization, Between(0, 1),
+               "Wendland kernels: added to the kernel matrix's diagonal");
+  return table;
 }
+
+void RbfOptions::Check() const { Describe().CheckRanges(*this, "rbf"); }
 
 namespace {
 

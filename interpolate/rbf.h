@@ -32,6 +32,7 @@
 
 #include "core/geometry.h"
 #include "core/mesh.h"
+#include "core/option_table.h"
 #include "core/rigid.h"
 #include "interpolate/influence.h"
 
@@ -53,6 +54,8 @@ struct RbfOptions {
   // Wendland kernels: added to the diagonal of the kernel matrix (phi(0) = 1).
   double regularization = 1e-6;
   void Check() const;  // throws InvalidInput
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<RbfOptions>& Describe();
 };
 
 class RbfInterpolator {

@@ -13,11 +13,14 @@
 
 namespace facecap {
 
-void DeimOptions::Check() const {
-  if (!(energy > 0 && energy <= 1)) {
-    throw InvalidInput("deim: energy must be in (0, 1] (got " + FormatNumber(energy) + ")");
-  }
+const OptionTable<DeimOptions>& DeimOptions::Describe() {
+  using O = DeimOptions;
+  static const OptionTable<O> table = OptionTable<O>().Add(
+      "energy", &O::energy, Above(0, 1), "deim baseline: PCA modes up to this share of the energy");
+  return table;
 }
+
+void DeimOptions::Check() const { Describe().CheckRanges(*this, "deim"); }
 
 void PadWithFarthestPoints(const VertexAdjacency& adjacency, const PositionsD& positions,
                            int num_points, std::vector<int>* points) {

@@ -7,6 +7,7 @@
 
 #include "core/geometry.h"
 #include "core/mesh.h"
+#include "core/option_table.h"
 
 namespace facecap {
 
@@ -15,6 +16,8 @@ struct DeimOptions {
   // rigidly aligned training frames) reaches this share; at most the free point count.
   double energy = 0.999;
   void Check() const;  // throws InvalidInput
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<DeimOptions>& Describe();
 };
 
 struct DeimSelection {

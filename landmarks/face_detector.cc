@@ -27,14 +27,19 @@ Eigen::Vector2d FaceDetection2d::Point(const std::string& name) const {
   return NamedPosition(points, *p);
 }
 
-void FaceDetectorOptions::Check() const {
-  if (upsample < 0 || upsample > 3) {
-    throw InvalidInput("face detector: upsample must be 0 to 3, got " + std::to_string(upsample));
-  }
-  if (!std::isfinite(min_score)) {
-    throw InvalidInput("face detector: min_score must be finite, got " + FormatNumber(min_score));
-  }
+const OptionTable<FaceDetectorOptions>& FaceDetectorOptions::Describe() {
+  using O = FaceDetectorOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("model_path", &O::model_path,
+               "dlib 68-point model file (\"\" = the libdlib-data default)")
+          .Add("upsample", &O::upsample, Between(0, 3),
+               "double the images this many times before face detection")
+          .Add("min_score", &O::min_score, Between(-10, 10), "lowest face detector score kept");
+  return table;
 }
+
+void FaceDetectorOptions::Check() const { Describe().CheckRanges(*this, "detector"); }
 
 namespace {
 

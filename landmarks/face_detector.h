@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "core/image.h"
+#include "core/option_table.h"
 
 namespace facecap {
 
@@ -79,6 +80,8 @@ struct FaceDetectorOptions {
   double min_score = 0.0;
   // Throws InvalidInput naming the field and the bad value.
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<FaceDetectorOptions>& Describe();
 };
 
 struct FaceDetection2d {

@@ -29,16 +29,29 @@ namespace facecap {
 
 namespace fs = std::filesystem;
 
+const OptionTable<LandmarksStageOptions>& LandmarksStageOptions::Describe() {
+  using O = LandmarksStageOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("frames", &O::frames, Between(1, 1e6),
+               "sequence frames used, spread evenly over the sequence")
+          .Nest("detector", &O::detector, FaceDetectorOptions::Describe())
+          .Nest("multiview", &O::multiview, MultiViewLandmarkOptions::Describe())
+          .Add("anthropometry_path", &O::anthropometry_path,
+               "anthropometry table (\"\" = configs/anthropometry.yaml)")
+          .Add("population", &O::population,
+               "population for the intercanthal width (\"\" = the table's default)")
+          .Add("mesh_only_check", &O::mesh_only_check,
+               "cross-check the eye corners with the mesh-only method on frame 0")
+          .Add("mesh_only_warning_mm", &O::mesh_only_warning_mm, Above(0, 1e4),
+               "warn when the two disagree by more than this, mm");
+  return table;
+}
+
 void LandmarksStageOptions::Check() const {
+  Describe().CheckRanges(*this, "landmarks");
   detector.Check();
   multiview.Check();
-  if (frames < 1) {
-    throw InvalidInput("landmarks: frames must be at least 1, got " + std::to_string(frames));
-  }
-  if (!(mesh_only_warning_mm > 0) || !std::isfinite(mesh_only_warning_mm)) {
-    throw InvalidInput("landmarks: mesh_only_warning_mm must be positive, got " +
-                       FormatNumber(mesh_only_warning_mm));
-  }
 }
 
 namespace {

@@ -51,6 +51,7 @@
 #include <string>
 #include <vector>
 
+#include "core/option_table.h"
 #include "landmarks/face_detector.h"
 #include "landmarks/mesh_landmarks.h"
 #include "landmarks/multiview_landmarks.h"
@@ -81,6 +82,8 @@ struct LandmarksStageOptions {
   double mesh_only_warning_mm = 3.0;
   // Throws InvalidInput naming the field and the bad value.
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<LandmarksStageOptions>& Describe();
 };
 
 struct LandmarksStageResult {

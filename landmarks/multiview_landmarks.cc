@@ -12,27 +12,31 @@
 
 namespace facecap {
 
+const OptionTable<MultiViewLandmarkOptions>& MultiViewLandmarkOptions::Describe() {
+  using O = MultiViewLandmarkOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Nest("triangulation", &O::triangulation, TriangulationOptions::Describe())
+          .Add("max_surface_distance_mm", &O::max_surface_distance_mm, Above(0, 1e4),
+               "a triangulated point this far from the mesh is not snapped onto it, mm")
+          .Add("max_rig_distance_mm", &O::max_rig_distance_mm, Between(0, 1e4),
+               "where every frame's point lies off the mesh: from the views and rig alone within "
+               "this distance, mm (0 = off)")
+          .Add("fit_on_surface", &O::fit_on_surface,
+               "after snapping, fit the surface point to the detections")
+          .Add("max_frame_deviation_mm", &O::max_frame_deviation_mm, Above(0, 1e4),
+               "reject a frame's estimate this far from the median over the frames, mm")
+          .Add("max_view_bias_px", &O::max_view_bias_px, Between(0, 1e4),
+               "leave out a landmark's most biased camera beyond this, px (0 = off)");
+  return table;
+}
+
 void MultiViewLandmarkOptions::Check() const {
+  Describe().CheckRanges(*this, "multiview");
   triangulation.Check();
-  if (!(max_surface_distance_mm > 0) || !std::isfinite(max_surface_distance_mm)) {
-    throw InvalidInput("multi-view landmarks: max_surface_distance_mm must be positive, got " +
-                       FormatNumber(max_surface_distance_mm));
-  }
-  if (!(max_frame_deviation_mm > 0) || !std::isfinite(max_frame_deviation_mm)) {
-    throw InvalidInput("multi-view landmarks: max_frame_deviation_mm must be positive, got " +
-                       FormatNumber(max_frame_deviation_mm));
-  }
   if (!(view_bias_ratio >= 1) || !std::isfinite(view_bias_ratio)) {
     throw InvalidInput("multi-view landmarks: view_bias_ratio must be at least 1, got " +
                        FormatNumber(view_bias_ratio));
-  }
-  if (!(max_rig_distance_mm >= 0) || !std::isfinite(max_rig_distance_mm)) {
-    throw InvalidInput("multi-view landmarks: max_rig_distance_mm must be 0 (off) or positive, got " +
-                       FormatNumber(max_rig_distance_mm));
-  }
-  if (!(max_view_bias_px >= 0) || !std::isfinite(max_view_bias_px)) {
-    throw InvalidInput("multi-view landmarks: max_view_bias_px must be 0 (off) or positive, got " +
-                       FormatNumber(max_view_bias_px));
   }
 }
 

@@ -29,6 +29,7 @@
 
 #include "capture/camera_rig.h"
 #include "capture/triangulation.h"
+#include "core/option_table.h"
 #include "core/sequence.h"
 #include "landmarks/face_detector.h"
 
@@ -80,6 +81,8 @@ struct MultiViewLandmarkOptions {
   double view_bias_ratio = 1.5;
   // Throws InvalidInput naming the field and the bad value.
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<MultiViewLandmarkOptions>& Describe();
 };
 
 // The detections of one frame: per camera of the rig, the face found (none when no face was

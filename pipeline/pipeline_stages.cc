@@ -128,7 +128,7 @@ std::vector<PipelineStage> FacecapStages() {
        [](const PipelineContext& c) { return Options(c, "select"); },
        [](const PipelineContext& c) {
          // As `facecap select SESSION` (pipeline/stage_options.h): select/ is whole or absent.
-         return RunSelectJob(SessionSelectJob(c.session, Session(c).config.select)).ToText();
+         return RunSelect(SessionSelectInputs(c.session), Session(c).config.select).ToText();
        }});
 
   // Onto another face, when the session has one (pipeline/retarget_stage.h); it needs only
@@ -223,17 +223,9 @@ std::vector<PipelineStage> FacecapStages() {
                     },
                     [](const PipelineContext& c) { return Options(c, "export"); },
                     [](const PipelineContext& c) {
-                      const SessionExportOptions& o = Session(c).config.export_;
-                      ExportJob job;
-                      job.session = c.session;
-                      job.formats = ParseExportFormats(o.formats);
-                      if (o.sequence == "animate") {
-                        job.sequence = SessionPath(c.session, SessionFile::kAnimatedSequence);
-                        job.cache = SessionPath(c.session, SessionFile::kAnimatedCache);
-                      }
-                      job.max_point_offset_mm = o.max_point_offset_mm;
-                      job.glb = o.glb;
-                      return RunExport(job).ToText();
+                      ExportInputs inputs;
+                      inputs.session = c.session;
+                      return RunExport(inputs, Session(c).config.export_).ToText();
                     }});
 
   stages.push_back({"report", RelativePath(SessionFolder::kReport), nullptr,

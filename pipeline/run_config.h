@@ -5,20 +5,22 @@
 //   capture:     CaptureOptions            (capture/capture_stage.h)
 //   reconstruct: ReconstructOptions        (reconstruct/reconstruct_stage.h)
 //   landmarks:   LandmarksStageOptions     (landmarks/landmarks_stage.h)
-//   select:      SessionSelectOptions      (below; the session form of select/select_stage.h)
+//   select:      SelectOptions             (select/select_stage.h)
 //   evaluate:    ReconstructEvaluationOptions (reconstruct/evaluate_reconstruct.h), used when the
 //                session has ground truth
 //   animate:     AnimateStageOptions       (animate/animate_stage.h)
 //   evaluate_animate: AnimateEvaluationOptions (animate/evaluate_animate.h), used when the
 //                session has ground truth with ground_truth/heldout/
-//   export:      SessionExportOptions      (below; the session form of export/export_stage.h)
+//   export:      ExportOptions             (export/export_stage.h)
 //   retarget:    SessionRetargetOptions    (below; the session form of animate/retarget.h)
 //
 // Each key of a section is one field of its Options struct, named as in the struct, nested
 // structs as nested maps (`reconstruct: {stereo: {min_depth_mm: 350}}` is
 // ReconstructOptions::stereo.min_depth_mm). Every key is optional (the struct's default). The
-// table of keys, with their comments and ranges, is RunConfigKeys(); `facecap config
-// --print-defaults` prints it. Reading refuses an unknown key, a wrong type and a value outside
+// keys, their comments and ranges are not written here: they are each Options struct's
+// Describe() table (core/option_table.h), beside its Check(), nested under the section's name
+// (RunConfigTable()); RunConfigKeys() lists them and `facecap config --print-defaults` prints
+// them. A range is the one Check() applies. Reading refuses an unknown key, a wrong type and a value outside
 // its range with "FILE:LINE: section.key: message", before any stage runs; then each section's
 // Options::Check() is called and its error carries the section's line.
 //
@@ -33,6 +35,8 @@
 #include "animate/evaluate_animate.h"
 #include "animate/retarget.h"
 #include "capture/capture_stage.h"
+#include "core/option_table.h"
+#include "export/export_stage.h"
 #include "export/gltf_export.h"
 #include "landmarks/landmarks_stage.h"
 #include "reconstruct/evaluate_reconstruct.h"
@@ -41,31 +45,7 @@
 
 namespace facecap {
 
-// The selection stage on a session: SESSION/reconstruct/sequence.ply + .pc2 with
-// SESSION/landmarks/landmarks.json into SESSION/select/.
-struct SessionSelectOptions {
-  SelectionOptions selection;
-  SequenceAnalysisOptions analysis;
-  RangeOfMotionOptions range_of_motion;
-  RangeOfMotionMode range_of_motion_mode = RangeOfMotionMode::kAuto;
-  GreedyPlacementOptions greedy;  // selection.strategy rom-greedy
-  bool write_picture = true;
-  SessionSelectOptions() { selection.num_points = 500; }
-};
 
-// The export stage on a session: a sequence of the session and select/feature_points.json into
-// SESSION/export/ (export/export_stage.h; the frame rate from session.yaml).
-struct SessionExportOptions {
-  // Comma-separated: c3d, pc2, glb, obj, ply (ParseExportFormats).
-  std::string formats = "c3d,pc2,glb";
-  // Which sequence: "reconstruct" (the tracked one) or "animate" (animate/'s reconstruction from
-  // the feature points).
-  std::string sequence = "reconstruct";
-  GlbOptions glb;
-  // A feature point farther than this from its vertex in every frame belongs to another mesh, mm.
-  double max_point_offset_mm = 1.0;
-  void Check() const;  // throws InvalidInput
-};
 
 // The evaluate-animate stage's defaults in a run: the evaluation's own (AnimateEvaluationOptions:
 // every strategy at N = 0.5, 1, 2 and 5 %, 0.1 mm noise, ...), the full table of `facecap evaluate
@@ -84,17 +64,19 @@ struct SessionRetargetOptions {
   RetargetOptions options;
   GlbOptions glb;
   void Check() const;  // throws InvalidInput
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<SessionRetargetOptions>& Describe();
 };
 
 struct RunConfig {
   CaptureOptions capture;
   ReconstructOptions reconstruct;
   LandmarksStageOptions landmarks;
-  SessionSelectOptions select;
+  SelectOptions select;
   ReconstructEvaluationOptions evaluate;
   AnimateStageOptions animate;
   AnimateEvaluationOptions evaluate_animate = RunAnimateEvaluationDefaults();
-  SessionExportOptions export_;  // section "export:" (a C++ keyword)
+  ExportOptions export_;  // section "export:" (a C++ keyword)
   SessionRetargetOptions retarget;
 };
 
@@ -107,6 +89,12 @@ struct RunConfigKey {
   std::string range;  // "1 .. 16", "fine | medium", "" for any value of the type
   std::function<std::string(const RunConfig&)> print;
 };
+
+// Every stage section's Options table nested under the section's name ("reconstruct.stereo.
+// min_depth_mm"): the one description the reader, the printer and the checks share.
+const OptionTable<RunConfig>& RunConfigTable();
+// Calls the Check() of the section's Options (throws InvalidInput).
+void CheckRunConfigSection(const RunConfig& config, const std::string& section);
 
 // The stage sections, in order.
 const std::vector<std::string>& RunConfigSections();

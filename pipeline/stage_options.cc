@@ -12,24 +12,14 @@ std::string StageOptionsHelp(const std::string& section) {
          "flags given here.";
 }
 
-SelectJob SessionSelectJob(const std::string& session_folder, const SessionSelectOptions& o) {
-  SelectJob job;
-  job.sequence = SessionPath(session_folder, SessionFile::kSequence);
-  job.cache = SessionPath(session_folder, SessionFile::kSequenceCache);
-  job.landmarks = SessionPath(session_folder, SessionFile::kLandmarks);
-  job.out_dir = SessionPath(session_folder, SessionFolder::kSelect);
-  job.out_flag = "";
-  ApplySelectOptions(o, &job);
-  return job;
-}
-
-void ApplySelectOptions(const SessionSelectOptions& o, SelectJob* job) {
-  job->selection = o.selection;
-  job->analysis = o.analysis;
-  job->range_of_motion = o.range_of_motion;
-  job->range_of_motion_mode = o.range_of_motion_mode;
-  job->greedy = o.greedy;
-  job->write_picture = o.write_picture;
+SelectInputs SessionSelectInputs(const std::string& session_folder) {
+  SelectInputs inputs;
+  inputs.sequence = SessionPath(session_folder, SessionFile::kSequence);
+  inputs.cache = SessionPath(session_folder, SessionFile::kSequenceCache);
+  inputs.landmarks = SessionPath(session_folder, SessionFile::kLandmarks);
+  inputs.out_dir = SessionPath(session_folder, SessionFolder::kSelect);
+  inputs.out_flag = "";
+  return inputs;
 }
 
 }  // namespace facecap

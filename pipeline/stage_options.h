@@ -12,10 +12,14 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <cctype>
 #include <functional>
+#include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "core/option_table.h"
 #include "pipeline/run_config.h"
 #include "select/select_stage.h"
 
@@ -34,7 +38,68 @@ class StageFlags {
   StageFlags(const StageFlags&) = delete;
   StageFlags& operator=(const StageFlags&) = delete;
 
-  // `--name` for the field access(O&) returns (a reference), with O's default shown in --help.
+  // `--name` for the field `key` of O's table (O::Describe(), core/option_table.h): the help
+  // and the accepted values are the table's, the default shown is O's. Numbers, text, choices and
+  // switches given as true/false (a bare flag is added by the command and given to OnGiven).
+  CLI::Option* Add(CLI::App& app, const std::string& name, const std::string& key) {
+    const OptionField& f = O::Describe().Find(key);
+    void* p = f.address(&parsed_);
+    std::string help = f.help;
+    if (!help.empty()) help[0] = static_cast<char>(std::toupper(help[0]));
+    if (f.type != OptionType::kChoice && !f.RangeText().empty()) {
+      help += " [" + f.RangeText() + "]";
+    }
+    CLI::Option* option = nullptr;
+    switch (f.type) {
+      case OptionType::kBool:
+        option = app.add_option(name, *static_cast<bool*>(p), help);
+        break;
+      case OptionType::kInt:
+        option = app.add_option(name, *static_cast<int*>(p), help);
+        break;
+      case OptionType::kUInt32:
+        option = app.add_option(name, *static_cast<uint32_t*>(p), help);
+        break;
+      case OptionType::kDouble:
+        option = app.add_option(name, *static_cast<double*>(p), help);
+        break;
+      case OptionType::kString:
+        option = app.add_option(name, *static_cast<std::string*>(p), help);
+        break;
+      case OptionType::kChoice: {
+        choice_text_.push_back(std::make_unique<std::string>(OptionValueText(f, &parsed_)));
+        std::string* text = choice_text_.back().get();
+        option = app.add_option(name, *text, help)->check(CLI::IsMember(f.choices));
+        overrides_.push_back([option, text, &f](O& o) {
+          if (option->count() == 0) return;
+          for (size_t i = 0; i < f.choices.size(); ++i) {
+            if (f.choices[i] == *text) f.set_choice(f.address(&o), static_cast<int>(i));
+          }
+        });
+        return option->capture_default_str();
+      }
+      default:
+        throw std::logic_error(key + ": a list is not a flag");
+    }
+    if (f.type != OptionType::kString && f.type != OptionType::kBool) {
+      option->check(CLI::Validator(
+          [&f](std::string& text) -> std::string {
+            try {
+              if (f.range.Contains(std::stod(text))) return "";
+            } catch (const std::exception&) {
+              return "";  // not a number: CLI11's conversion says so
+            }
+            return "must be " + f.range.Text() + ", got " + text;
+          },
+          "", ""));
+    }
+    overrides_.push_back([this, option, &f](O& o) {
+      if (option->count() > 0) CopyOptionValue(f, &parsed_, &o);
+    });
+    return option->capture_default_str();
+  }
+  // `--name` for the field access(O&) returns (a reference), with O's default shown in --help
+  // (a field that is not in O's table).
   template <typename Access>
   CLI::Option* Add(CLI::App& app, const std::string& name, Access access,
                    const std::string& description) {
@@ -65,14 +130,12 @@ class StageFlags {
 
  private:
   O parsed_;
+  std::vector<std::unique_ptr<std::string>> choice_text_;  // the text of choice flags
   std::vector<std::function<void(O&)>> overrides_;
 };
 
-// The select stage on a session folder: SESSION/reconstruct/sequence.ply + .pc2 with
-// SESSION/landmarks/landmarks.json into SESSION/select/, with `options`.
-SelectJob SessionSelectJob(const std::string& session_folder, const SessionSelectOptions& options);
-// The options' fields of a select job (selection, analysis, range of motion and its mode,
-// rom-greedy, picture), the inputs and output left as they are.
-void ApplySelectOptions(const SessionSelectOptions& options, SelectJob* job);
+// The select stage's inputs on a session folder: SESSION/reconstruct/sequence.ply + .pc2 with
+// SESSION/landmarks/landmarks.json, into SESSION/select/.
+SelectInputs SessionSelectInputs(const std::string& session_folder);
 
 }  // namespace facecap

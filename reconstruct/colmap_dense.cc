@@ -243,15 +243,19 @@ ColmapDepthImage UndistortFootageDepth(const Camera& camera, const std::vector<f
 // ---------------------------------------------------------------------------------------------
 // Dense workspace
 
+const OptionTable<DenseWorkspaceOptions>& DenseWorkspaceOptions::Describe() {
+  using O = DenseWorkspaceOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("overlap_step_px", &O::overlap_step_px, Between(1, 256),
+               "fusion's image overlap: every n-th pixel of each view")
+          .Add("overlap_depth_tolerance", &O::overlap_depth_tolerance,
+               OptionRange{0, 1, true, true}, "fusion's image overlap: relative depth agreement");
+  return table;
+}
+
 void DenseWorkspaceOptions::Check() const {
-  if (overlap_step_px < 1 || overlap_step_px > 256) {
-    throw InvalidInput("DenseWorkspaceOptions.overlap_step_px must be in [1, 256], got " +
-                       std::to_string(overlap_step_px));
-  }
-  if (!(overlap_depth_tolerance > 0.0 && overlap_depth_tolerance < 1.0)) {
-    throw InvalidInput("DenseWorkspaceOptions.overlap_depth_tolerance must be in (0, 1), got " +
-                       FormatNumber(overlap_depth_tolerance));
-  }
+  Describe().CheckRanges(*this, "DenseWorkspaceOptions");
 }
 
 void WriteDenseWorkspace(const std::string& dense_dir, const std::vector<DenseView>& views,
@@ -394,40 +398,46 @@ void WriteDenseWorkspace(const std::string& dense_dir, const std::vector<DenseVi
 // ---------------------------------------------------------------------------------------------
 // Fusion and meshing
 
+const OptionTable<FusionOptions>& FusionOptions::Describe() {
+  using O = FusionOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("min_num_pixels", &O::min_num_pixels, Between(1, 1000),
+               "a fused point needs this many consistent pixels")
+          .Add("max_reproj_error_px", &O::max_reproj_error_px, Above(0, 1000),
+               "fusion consistency: reprojection error, px")
+          .Add("max_depth_error", &O::max_depth_error, OptionRange{0, 1, true, true},
+               "fusion consistency: relative depth error")
+          .Add("max_normal_error_deg", &O::max_normal_error_deg, Above(0, 180),
+               "fusion consistency: normal angle, degrees")
+          .Add("num_threads", &O::num_threads, Between(-1, 1024),
+               "fusion threads (-1 = all cores)");
+  return table;
+}
+
 void FusionOptions::Check() const {
-  if (min_num_pixels < 1) {
-    throw InvalidInput("FusionOptions.min_num_pixels must be >= 1, got " +
-                       std::to_string(min_num_pixels));
-  }
-  if (!(max_reproj_error_px > 0.0) || !std::isfinite(max_reproj_error_px)) {
-    throw InvalidInput("FusionOptions.max_reproj_error_px must be positive, got " +
-                       FormatNumber(max_reproj_error_px));
-  }
-  if (!(max_depth_error > 0.0 && max_depth_error < 1.0)) {
-    throw InvalidInput("FusionOptions.max_depth_error must be in (0, 1), got " +
-                       FormatNumber(max_depth_error));
-  }
-  if (!(max_normal_error_deg > 0.0 && max_normal_error_deg <= 180.0)) {
-    throw InvalidInput("FusionOptions.max_normal_error_deg must be in (0, 180], got " +
-                       FormatNumber(max_normal_error_deg));
-  }
-  if (num_threads == 0 || num_threads < -1) {
-    throw InvalidInput("FusionOptions.num_threads must be -1 (all cores) or positive, got " +
-                       std::to_string(num_threads));
+  Describe().CheckRanges(*this, "FusionOptions");
+  if (num_threads == 0) {
+    throw InvalidInput("FusionOptions.num_threads must be -1 (all cores) or positive, got 0");
   }
   run.Check();
 }
 
+const OptionTable<PoissonOptions>& PoissonOptions::Describe() {
+  using O = PoissonOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("depth", &O::depth, Between(1, 16), "Poisson octree depth")
+          .Add("trim", &O::trim, Between(0, 100), "trimming of low-density surface (0 = none)")
+          .Add("num_threads", &O::num_threads, Between(-1, 1024),
+               "Poisson threads (-1 = all cores)");
+  return table;
+}
+
 void PoissonOptions::Check() const {
-  if (depth < 1 || depth > 16) {
-    throw InvalidInput("PoissonOptions.depth must be in [1, 16], got " + std::to_string(depth));
-  }
-  if (!(trim >= 0.0) || !std::isfinite(trim)) {
-    throw InvalidInput("PoissonOptions.trim must be >= 0, got " + FormatNumber(trim));
-  }
-  if (num_threads == 0 || num_threads < -1) {
-    throw InvalidInput("PoissonOptions.num_threads must be -1 (all cores) or positive, got " +
-                       std::to_string(num_threads));
+  Describe().CheckRanges(*this, "PoissonOptions");
+  if (num_threads == 0) {
+    throw InvalidInput("PoissonOptions.num_threads must be -1 (all cores) or positive, got 0");
   }
   run.Check();
 }

@@ -26,6 +26,7 @@
 #include "capture/camera_rig.h"
 #include "core/image.h"
 #include "core/mesh.h"
+#include "core/option_table.h"
 #include "reconstruct/colmap_runner.h"
 
 namespace facecap {
@@ -96,6 +97,8 @@ struct DenseWorkspaceOptions {
 
   // Throws InvalidInput naming the field and the bad value.
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<DenseWorkspaceOptions>& Describe();
 };
 
 // Lays out COLMAP's dense workspace in `dense_dir` (created; replaced if present):
@@ -130,6 +133,8 @@ struct FusionOptions {
 
   // Throws InvalidInput naming the field and the bad value.
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<FusionOptions>& Describe();
 };
 
 // Runs `colmap stereo_fusion` (input_type geometric) on `dense_dir` and writes dense_dir/fused.ply;
@@ -150,6 +155,8 @@ struct PoissonOptions {
 
   // Throws InvalidInput naming the field and the bad value.
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<PoissonOptions>& Describe();
 };
 
 // Runs `colmap poisson_mesher` on a fused point cloud (a PLY with normals), writing `mesh_ply`;

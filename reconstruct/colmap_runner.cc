@@ -70,6 +70,14 @@ std::string Quote(const std::string& s) {
 
 }  // namespace
 
+const OptionTable<ColmapRunOptions>& ColmapRunOptions::Describe() {
+  using O = ColmapRunOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>().Add("executable", &O::executable,
+                           "the COLMAP program (a name in PATH or a path), for every COLMAP step");
+  return table;
+}
+
 void ColmapRunOptions::Check() const {
   if (executable.empty()) throw InvalidInput("ColmapRunOptions.executable is empty");
   if (error_log_lines < 0 || error_log_lines > 100) {

@@ -9,6 +9,8 @@
 #include <utility>
 #include <vector>
 
+#include "core/option_table.h"
+
 namespace facecap {
 
 struct ColmapRunOptions {
@@ -19,6 +21,8 @@ struct ColmapRunOptions {
 
   // Throws InvalidInput naming the field and the bad value.
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<ColmapRunOptions>& Describe();
 };
 
 // Options of one COLMAP command, each passed as `--name value`, in order.

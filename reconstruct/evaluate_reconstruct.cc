@@ -31,7 +31,22 @@ namespace facecap {
 
 namespace fs = std::filesystem;
 
+const OptionTable<ReconstructEvaluationOptions>& ReconstructEvaluationOptions::Describe() {
+  using O = ReconstructEvaluationOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("coverage_distance_mm", &O::coverage_distance_mm, Above(0, 1e4),
+               "a seen true point is covered within this distance, mm")
+          .Add("colour_limit_mm", &O::colour_limit_mm, Between(0, 1e4),
+               "error at full colour in geometry_error.png (0 = the reference's p95), mm")
+          .Add("goal_geometry_rms_mm", &O::goal_geometry_rms_mm, Between(0, 1e4),
+               "goal: geometry RMS, mm")
+          .Add("goal_drift_rms_mm", &O::goal_drift_rms_mm, Between(0, 1e4), "goal: drift RMS, mm");
+  return table;
+}
+
 void ReconstructEvaluationOptions::Check() const {
+  Describe().CheckRanges(*this, "evaluate");
   auto fail = [](const std::string& field, double value, const std::string& rule) {
     throw InvalidInput("evaluation option " + field + " = " + FormatNumber(value) + ": " + rule);
   };
@@ -42,9 +57,6 @@ void ReconstructEvaluationOptions::Check() const {
     fail("min_view_cosine", min_view_cosine, "must be in [0, 1)");
   }
   if (min_visible_cameras < 1) fail("min_visible_cameras", min_visible_cameras, "must be >= 1");
-  if (!(coverage_distance_mm > 0 && std::isfinite(coverage_distance_mm))) {
-    fail("coverage_distance_mm", coverage_distance_mm, "must be positive");
-  }
   if (refit_iterations < 0 || refit_iterations > 100) {
     fail("refit_iterations", refit_iterations, "must be in [0, 100]");
   }
@@ -54,8 +66,6 @@ void ReconstructEvaluationOptions::Check() const {
   const std::pair<const char*, double> goals[] = {
       {"goal_reprojection_rms_px", goal_reprojection_rms_px},
       {"goal_camera_centre_mm", goal_camera_centre_mm},
-      {"goal_geometry_rms_mm", goal_geometry_rms_mm},
-      {"goal_drift_rms_mm", goal_drift_rms_mm},
       {"goal_seconds_per_frame", goal_seconds_per_frame}};
   for (const auto& [name, value] : goals) {
     if (!(value >= 0 && std::isfinite(value))) fail(name, value, "must be >= 0 and finite");
@@ -65,9 +75,6 @@ void ReconstructEvaluationOptions::Check() const {
   }
   if (image_height < 200 || image_height > 8192) {
     fail("image_height", image_height, "must be in [200, 8192]");
-  }
-  if (!(colour_limit_mm >= 0 && std::isfinite(colour_limit_mm))) {
-    fail("colour_limit_mm", colour_limit_mm, "must be >= 0 (0 = automatic)");
   }
 }
 

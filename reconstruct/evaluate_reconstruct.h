@@ -69,6 +69,7 @@
 #include <vector>
 
 #include "capture/camera_rig.h"
+#include "core/option_table.h"
 #include "core/rigid.h"
 #include "core/sequence.h"
 
@@ -104,6 +105,8 @@ struct ReconstructEvaluationOptions {
 
   // Throws InvalidInput naming the field and the bad value.
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<ReconstructEvaluationOptions>& Describe();
 };
 
 // Statistics of a set of distances, mm. count = 0: nothing measured (the figures are 0).

@@ -513,34 +513,37 @@ std::vector<uint8_t> MeasuredVertices(const Mesh& mesh, const PositionsF& suppor
   return measured;
 }
 
+const OptionTable<MeshCleanupOptions>& MeshCleanupOptions::Describe() {
+  using O = MeshCleanupOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("max_distance_mm", &O::max_distance_mm, Above(0, 1e4),
+               "keep faces whose vertices lie within this of a fused point, mm")
+          .Add("fill_distance_mm", &O::fill_distance_mm, Between(0, 1e4),
+               "keep Poisson's surface as filled within this distance of the points where they "
+               "surround it, mm (0 = off)")
+          .Add("fill_max_angle_degrees", &O::fill_max_angle_degrees,
+               OptionRange{0, 180, true, true},
+               "points surround a vertex when they leave no empty angle wider than this around it, "
+               "degrees")
+          .Add("max_hole_perimeter_mm", &O::max_hole_perimeter_mm, Between(0, 1e4),
+               "but keep enclosed gaps of such faces shorter than this around, mm (0 = none)")
+          .Add("keep_largest_component", &O::keep_largest_component,
+               "keep only the connected component of largest area")
+          .Add("target_vertices", &O::target_vertices, Between(0, 1e8),
+               "vertex count of the reference mesh (0 = no decimation)")
+          .Add("boundary_weight", &O::boundary_weight, Between(0, 1e9),
+               "decimation: weight of the boundary quadrics")
+          .Add("max_normal_deviation_degrees", &O::max_normal_deviation_degrees, Between(1, 180),
+               "decimation: refuse collapses that turn a normal by more, degrees");
+  return table;
+}
+
 void MeshCleanupOptions::Check() const {
-  if (!(fill_distance_mm >= 0.0) || !std::isfinite(fill_distance_mm)) {
-    throw InvalidInput(Field("fill_distance_mm") + " must be >= 0 (got " +
-                       FormatNumber(fill_distance_mm) + ")");
-  }
-  if (!(fill_max_angle_degrees > 0.0 && fill_max_angle_degrees < 180.0)) {
-    throw InvalidInput(Field("fill_max_angle_degrees") + " must be in (0, 180) (got " +
-                       FormatNumber(fill_max_angle_degrees) + ")");
-  }
-  if (!(max_distance_mm > 0.0) || !std::isfinite(max_distance_mm)) {
-    throw InvalidInput(Field("max_distance_mm") + " must be positive (got " +
-                       FormatNumber(max_distance_mm) + ")");
-  }
-  if (target_vertices < 0 || (target_vertices > 0 && target_vertices < 4)) {
+  Describe().CheckRanges(*this, "MeshCleanupOptions");
+  if (target_vertices > 0 && target_vertices < 4) {
     throw InvalidInput(Field("target_vertices") + " must be 0 (no decimation) or at least 4 (got " +
                        std::to_string(target_vertices) + ")");
-  }
-  if (!(max_hole_perimeter_mm >= 0.0) || !std::isfinite(max_hole_perimeter_mm)) {
-    throw InvalidInput(Field("max_hole_perimeter_mm") + " must be >= 0 (got " +
-                       FormatNumber(max_hole_perimeter_mm) + ")");
-  }
-  if (!(boundary_weight >= 0.0) || !std::isfinite(boundary_weight)) {
-    throw InvalidInput(Field("boundary_weight") + " must be >= 0 (got " +
-                       FormatNumber(boundary_weight) + ")");
-  }
-  if (!(max_normal_deviation_degrees >= 1.0 && max_normal_deviation_degrees <= 180.0)) {
-    throw InvalidInput(Field("max_normal_deviation_degrees") + " must be in [1, 180] (got " +
-                       FormatNumber(max_normal_deviation_degrees) + ")");
   }
 }
 

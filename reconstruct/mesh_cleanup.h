@@ -44,6 +44,7 @@
 #include <vector>
 
 #include "core/mesh.h"
+#include "core/option_table.h"
 
 namespace facecap {
 
@@ -82,6 +83,8 @@ struct MeshCleanupOptions {
 
   // Throws InvalidInput naming the field and the bad value.
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<MeshCleanupOptions>& Describe();
 };
 
 // What CleanupMesh did, for logs and reports.

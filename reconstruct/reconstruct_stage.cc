@@ -26,15 +26,35 @@ namespace facecap {
 
 namespace fs = std::filesystem;
 
+const OptionTable<ReconstructOptions>& ReconstructOptions::Describe() {
+  using O = ReconstructOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("first_frame", &O::first_frame, Between(-1, 1e9),
+               "first synchronized frame, the reference (-1 = session frames.first)")
+          .Add("frame_count", &O::frame_count, Between(-1, 1e9),
+               "frames to reconstruct (-1 = session frames.count, else to the end)")
+          .Add("check_rig", &O::check_rig,
+               "check the rig against the reference frame with COLMAP first")
+          .Add("depth_range_from_sparse", &O::depth_range_from_sparse,
+               "with the check: depth range of the matching from COLMAP's sparse points")
+          .Add("depth_margin_mm", &O::depth_margin_mm, OptionRange{0, 1e4, false, true},
+               "... widened by this on both sides, mm")
+          .Add("overlay_camera", &O::overlay_camera, Between(-1, 1000),
+               "camera shown in overlay.png (-1 = the middle one)")
+          .Nest("rig_check", &O::rig_check, RigCheckOptions::Describe())
+          .Nest("stereo", &O::stereo, StereoOptions::Describe())
+          .Nest("dense", &O::dense, DenseWorkspaceOptions::Describe())
+          .Nest("fusion", &O::fusion, FusionOptions::Describe())
+          .Nest("poisson", &O::poisson, PoissonOptions::Describe())
+          .Nest("cleanup", &O::cleanup, MeshCleanupOptions::Describe())
+          .Nest("tracking", &O::tracking, TrackingOptions::Describe());
+  return table;
+}
+
 void ReconstructOptions::Check() const {
-  if (first_frame < -1) throw InvalidInput("reconstruct: first_frame must be >= 0 (or -1)");
-  if (frame_count < -1 || frame_count == 0) {
-    throw InvalidInput("reconstruct: frame_count must be >= 1 (or -1)");
-  }
-  if (!(depth_margin_mm >= 0.0 && depth_margin_mm < 1e4)) {
-    throw InvalidInput("reconstruct: depth_margin_mm must be in [0, 10000)");
-  }
-  if (overlay_camera < -1) throw InvalidInput("reconstruct: overlay_camera must be >= -1");
+  Describe().CheckRanges(*this, "reconstruct");
+  if (frame_count == 0) throw InvalidInput("reconstruct.frame_count must be >= 1 (or -1)");
   rig_check.Check();
   stereo.Check();
   dense.Check();

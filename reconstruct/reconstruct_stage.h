@@ -33,6 +33,7 @@
 #include <string>
 #include <vector>
 
+#include "core/option_table.h"
 #include "reconstruct/colmap_dense.h"
 #include "reconstruct/mesh_cleanup.h"
 #include "reconstruct/rig_check.h"
@@ -91,6 +92,8 @@ struct ReconstructOptions {
   }
   // Throws InvalidInput naming the field and the bad value.
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<ReconstructOptions>& Describe();
 };
 
 struct ReconstructResult {

@@ -68,19 +68,30 @@ ColmapWorkspace WriteColmapWorkspace(const std::string& root, const CameraRig& r
 // ---------------------------------------------------------------------------------------------
 // Rig check
 
+const OptionTable<RigCheckOptions>& RigCheckOptions::Describe() {
+  using O = RigCheckOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("num_threads", &O::num_threads, Between(-1, 1024),
+               "COLMAP threads for SIFT, matching, triangulation (-1 = all cores)")
+          .Add("max_features", &O::max_features, Between(100, 1e6),
+               "SIFT features per image at most")
+          .Add("max_median_error_px", &O::max_median_error_px, Above(0, 1000),
+               "every camera's median reprojection error in the check must stay below, px")
+          .Add("min_points", &O::min_points, Between(0, 1e9),
+               "fewer sparse points than this is an error")
+          .Nest("run", &O::run, ColmapRunOptions::Describe());
+  return table;
+}
+
 void RigCheckOptions::Check() const {
+  Describe().CheckRanges(*this, "RigCheckOptions");
   auto fail = [](const std::string& field, const std::string& value, const std::string& rule) {
     throw InvalidInput("RigCheckOptions." + field + " " + rule + ", got " + value);
   };
-  if (num_threads == 0 || num_threads < -1) {
-    fail("num_threads", std::to_string(num_threads), "must be -1 (all cores) or positive");
-  }
-  if (max_features < 100) fail("max_features", std::to_string(max_features), "must be >= 100");
+  if (num_threads == 0) fail("num_threads", "0", "must be -1 (all cores) or positive");
   if (min_features < 0 || min_features > max_features) {
     fail("min_features", std::to_string(min_features), "must be in [0, max_features]");
-  }
-  if (!(max_median_error_px > 0.0) || !std::isfinite(max_median_error_px)) {
-    fail("max_median_error_px", FormatNumber(max_median_error_px), "must be positive");
   }
   if (!(check_max_error_px >= max_median_error_px) || !std::isfinite(check_max_error_px)) {
     fail("check_max_error_px", FormatNumber(check_max_error_px),
@@ -97,7 +108,6 @@ void RigCheckOptions::Check() const {
     fail("min_triangulation_angle_deg", FormatNumber(min_triangulation_angle_deg),
          "must be in [0, 90)");
   }
-  if (min_points < 0) fail("min_points", std::to_string(min_points), "must be >= 0");
   run.Check();
 }
 

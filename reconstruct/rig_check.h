@@ -16,6 +16,7 @@
 
 #include "capture/camera_rig.h"
 #include "core/image.h"
+#include "core/option_table.h"
 #include "reconstruct/colmap_model.h"
 #include "reconstruct/colmap_runner.h"
 
@@ -94,6 +95,8 @@ struct RigCheckOptions {
 
   // Throws InvalidInput naming the field and the bad value.
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<RigCheckOptions>& Describe();
 };
 
 struct CameraCheck {

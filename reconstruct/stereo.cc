@@ -765,8 +765,67 @@ CameraDepth MakeCameraDepth(const Camera& camera, DepthImage depth, int pair_cou
 
 }  // namespace
 
+const OptionTable<StereoOptions>& StereoOptions::Describe() {
+  using O = StereoOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("min_depth_mm", &O::min_depth_mm, Above(0, 1e6),
+               "nearest depth of the face, mm (without the rig check)")
+          .Add("max_depth_mm", &O::max_depth_mm, Above(0, 1e6),
+               "farthest depth of the face, mm (without the rig check)")
+          .Add("rectified_scale", &O::rectified_scale, Between(0.25, 4),
+               "size of the rectified images relative to the cameras'")
+          .Choice("mode", &O::mode,
+                  {{"three_way", SgbmMode::kThreeWay},
+                   {"hh", SgbmMode::kHH},
+                   {"five_path", SgbmMode::kFivePath}},
+                  "semi-global matching mode (cv::StereoSGBM)")
+          .Add("block_size", &O::block_size, Between(1, 11), "matching block side, odd, px")
+          .Add("penalty_small", &O::penalty_small, Above(0, 1e4),
+               "SGBM P1 per unit of block area (disparity change of one pixel)")
+          .Add("penalty_large", &O::penalty_large, Above(0, 1e4),
+               "SGBM P2 per unit of block area (larger jumps), > penalty_small")
+          .Add("prefilter_cap", &O::prefilter_cap, Between(1, 63), "clip of the prefiltered image")
+          .Add("uniqueness_ratio", &O::uniqueness_ratio, Between(0, 100),
+               "the best match must beat the second best by this percentage (0 = off)")
+          .Add("speckle_window_px", &O::speckle_window_px, Between(0, 1e6),
+               "speckle filter region size, px (0 = off)")
+          .Add("speckle_range_px", &O::speckle_range_px, Between(0, 1000),
+               "speckle filter disparity variation, px")
+          .Add("min_texture_grey", &O::min_texture_grey, Between(0, 255),
+               "no depth where the block's grey level deviation is below this (0 = off)")
+          .Add("subpixel_radius_px", &O::subpixel_radius_px, Between(0, 7),
+               "sub-pixel refinement window radius, px (0 = SGBM's estimate)")
+          .Add("left_right_tolerance_px", &O::left_right_tolerance_px, Between(0, 100),
+               "left-right check tolerance, px")
+          .Add("edge_erosion_px", &O::edge_erosion_px, Between(0, 10),
+               "disparities this close to a pixel without one are removed (0 = off)")
+          .Add("pyramid_levels", &O::pyramid_levels, Between(0, 4),
+               "coarse-to-fine matching where the full-resolution one finds no texture: pyramid "
+               "levels (0 = off)")
+          .Add("coarse_block_size", &O::coarse_block_size, Between(3, 11),
+               "matching block side at the coarsest level, odd, px")
+          .Add("coarse_penalty_large", &O::coarse_penalty_large, Above(0, 1e4),
+               "smoothness penalty P2 per block area at the coarsest level")
+          .Add("coarse_min_texture_grey", &O::coarse_min_texture_grey, Between(0, 255),
+               "least grey-level std of a coarse block")
+          .Add("coarse_refine_radius_px", &O::coarse_refine_radius_px, Between(1, 7),
+               "window radius of the refinement at each finer level, px")
+          .Add("coarse_max_sigma_px", &O::coarse_max_sigma_px, Above(0, 100),
+               "largest standard error of a refined disparity, px")
+          .Add("agreement_mm", &O::agreement_mm, Above(0, 1e4),
+               "depths of a camera's two pairs agreeing within this are averaged, mm")
+          .Add("keep_single_pair", &O::keep_single_pair, "keep depths that only one pair gives")
+          .Add("normal_radius_px", &O::normal_radius_px, Between(1, 10),
+               "normals: plane-fit window radius, px")
+          .Add("normal_depth_gap_mm", &O::normal_depth_gap_mm, Above(0, 1e4),
+               "normals: leave out points whose depth differs by more than this, mm");
+  return table;
+}
+
 void StereoOptions::Check() const {
-  if (!(min_depth_mm > 0.0) || !std::isfinite(max_depth_mm) || !(max_depth_mm > min_depth_mm)) {
+  Describe().CheckRanges(*this, "StereoOptions");
+  if (!(max_depth_mm > min_depth_mm)) {
     throw InvalidInput(Field("min_depth_mm") + " and max_depth_mm must satisfy 0 < min < max " +
                        "(got " + FormatNumber(min_depth_mm) + " and " + FormatNumber(max_depth_mm) +
                        ")");
@@ -777,84 +836,27 @@ void StereoOptions::Check() const {
                          " with itself: give two different cameras");
     }
   }
-  if (!(rectified_scale >= 0.25 && rectified_scale <= 4.0)) {
-    throw InvalidInput(Field("rectified_scale") + " must be in [0.25, 4] (got " +
-                       FormatNumber(rectified_scale) + ")");
+  if (block_size % 2 == 0) {
+    throw InvalidInput(Field("block_size") + " must be odd (got " + std::to_string(block_size) +
+                       ")");
   }
-  if (block_size < 1 || block_size > 11 || block_size % 2 == 0) {
-    throw InvalidInput(Field("block_size") + " must be odd, 1 to 11 (got " +
-                       std::to_string(block_size) + ")");
-  }
-  if (!(penalty_small > 0.0) || !(penalty_large > penalty_small) || !std::isfinite(penalty_large)) {
+  if (!(penalty_large > penalty_small)) {
     throw InvalidInput(Field("penalty_small") + " and penalty_large must satisfy 0 < small < " +
                        "large (got " + FormatNumber(penalty_small) + " and " +
                        FormatNumber(penalty_large) + ")");
   }
-  if (prefilter_cap < 1 || prefilter_cap > 63) {
-    throw InvalidInput(Field("prefilter_cap") + " must be 1 to 63 (got " +
-                       std::to_string(prefilter_cap) + ")");
+  if (speckle_window_px > 0 && speckle_range_px < 1) {
+    throw InvalidInput(Field("speckle_range_px") + " must be >= 1 when the speckle filter is on " +
+                       "(got " + std::to_string(speckle_range_px) + ")");
   }
-  if (uniqueness_ratio < 0 || uniqueness_ratio > 100) {
-    throw InvalidInput(Field("uniqueness_ratio") + " must be 0 to 100 percent (got " +
-                       std::to_string(uniqueness_ratio) + ")");
-  }
-  if (speckle_window_px < 0 || (speckle_window_px > 0 && speckle_range_px < 1)) {
-    throw InvalidInput(Field("speckle_window_px") + " must be >= 0, and speckle_range_px >= 1 " +
-                       "when the filter is on (got " + std::to_string(speckle_window_px) + " and " +
-                       std::to_string(speckle_range_px) + ")");
-  }
-  if (!(min_texture_grey >= 0.0) || !std::isfinite(min_texture_grey)) {
-    throw InvalidInput(Field("min_texture_grey") + " must be >= 0 (got " +
-                       FormatNumber(min_texture_grey) + ")");
-  }
-  if (!(left_right_tolerance_px >= 0.0) || !std::isfinite(left_right_tolerance_px)) {
-    throw InvalidInput(Field("left_right_tolerance_px") + " must be >= 0 (got " +
-                       FormatNumber(left_right_tolerance_px) + ")");
-  }
-  if (subpixel_radius_px < 0 || subpixel_radius_px > 7) {
-    throw InvalidInput(Field("subpixel_radius_px") + " must be 0 to 7 (got " +
-                       std::to_string(subpixel_radius_px) + ")");
-  }
-  if (edge_erosion_px < 0 || edge_erosion_px > 10) {
-    throw InvalidInput(Field("edge_erosion_px") + " must be 0 to 10 (got " +
-                       std::to_string(edge_erosion_px) + ")");
-  }
-  if (pyramid_levels < 0 || pyramid_levels > 4) {
-    throw InvalidInput(Field("pyramid_levels") + " must be 0 to 4 (got " +
-                       std::to_string(pyramid_levels) + ")");
-  }
-  if (coarse_block_size < 3 || coarse_block_size > 11 || coarse_block_size % 2 == 0) {
-    throw InvalidInput(Field("coarse_block_size") + " must be odd, 3 to 11 (got " +
+  if (coarse_block_size % 2 == 0) {
+    throw InvalidInput(Field("coarse_block_size") + " must be odd (got " +
                        std::to_string(coarse_block_size) + ")");
   }
-  if (!(coarse_penalty_large > penalty_small) || !std::isfinite(coarse_penalty_large)) {
+  if (!(coarse_penalty_large > penalty_small)) {
     throw InvalidInput(Field("coarse_penalty_large") + " must exceed penalty_small (got " +
                        FormatNumber(coarse_penalty_large) + " and " +
                        FormatNumber(penalty_small) + ")");
-  }
-  if (!(coarse_min_texture_grey >= 0.0) || !std::isfinite(coarse_min_texture_grey)) {
-    throw InvalidInput(Field("coarse_min_texture_grey") + " must be >= 0 (got " +
-                       FormatNumber(coarse_min_texture_grey) + ")");
-  }
-  if (coarse_refine_radius_px < 1 || coarse_refine_radius_px > 7) {
-    throw InvalidInput(Field("coarse_refine_radius_px") + " must be 1 to 7 (got " +
-                       std::to_string(coarse_refine_radius_px) + ")");
-  }
-  if (!(coarse_max_sigma_px > 0.0)) {
-    throw InvalidInput(Field("coarse_max_sigma_px") + " must be positive (got " +
-                       FormatNumber(coarse_max_sigma_px) + ")");
-  }
-  if (!(agreement_mm > 0.0) || !std::isfinite(agreement_mm)) {
-    throw InvalidInput(Field("agreement_mm") + " must be positive (got " +
-                       FormatNumber(agreement_mm) + ")");
-  }
-  if (normal_radius_px < 1 || normal_radius_px > 10) {
-    throw InvalidInput(Field("normal_radius_px") + " must be 1 to 10 (got " +
-                       std::to_string(normal_radius_px) + ")");
-  }
-  if (!(normal_depth_gap_mm > 0.0)) {
-    throw InvalidInput(Field("normal_depth_gap_mm") + " must be positive (got " +
-                       FormatNumber(normal_depth_gap_mm) + ")");
   }
 }
 

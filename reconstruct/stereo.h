@@ -34,6 +34,7 @@
 
 #include "capture/camera_rig.h"
 #include "core/image.h"
+#include "core/option_table.h"
 
 namespace facecap {
 
@@ -131,6 +132,8 @@ struct StereoOptions {
 
   // Throws InvalidInput naming the field and the bad value.
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<StereoOptions>& Describe();
 };
 
 // A depth and normal map in a camera's undistorted pinhole grid.

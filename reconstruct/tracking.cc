@@ -759,45 +759,69 @@ void CheckReference(const Mesh& reference) {
 
 }  // namespace
 
+const OptionTable<TrackingOptions>& TrackingOptions::Describe() {
+  using O = TrackingOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Choice("flow_preset", &O::flow_preset,
+                  {{"fine", FlowPreset::kFine}, {"medium", FlowPreset::kMedium}},
+                  "optical flow: fine (full resolution) or medium (faster)")
+          .Add("flow_margin_px", &O::flow_margin_px, Between(0, 1000),
+               "flow box: the face's projection grown by this, px")
+          .Add("min_facing_cosine", &O::min_facing_cosine, OptionRange{0, 1, false, true},
+               "visibility: normal against line of sight, lowest cosine")
+          .Add("depth_tolerance_mm", &O::depth_tolerance_mm, Above(0, 1e4),
+               "visibility: occlusion tolerance, mm")
+          .Add("image_margin_px", &O::image_margin_px, Between(0, 1e4),
+               "projections closer to the image border are not used, px")
+          .Add("large_patch_radius_px", &O::large_patch_radius_px, Between(0, 30),
+               "where the flow's patch has too little texture: Lucas-Kanade over windows of this "
+               "radius, px (0 = off)")
+          .Add("velocity_seed", &O::velocity_seed,
+               "seed the frame-to-frame flow with the last frame's motion")
+          .Add("patch_radius_px", &O::patch_radius_px, Between(0, 20),
+               "flow check patch radius, px (0 = no test)")
+          .Add("min_gradient", &O::min_gradient, Between(0, 255),
+               "flow check: lowest texture (RMS gradient, grey levels per px)")
+          .Add("min_correlation", &O::min_correlation, Between(-1, 1),
+               "flow check: lowest normalised cross-correlation")
+          .Add("anchor_weight", &O::anchor_weight, Between(0, 1),
+               "weight of the flow from the reference frame in the blend")
+          .Add("anchor_agreement_px", &O::anchor_agreement_px, Above(0, 1e4),
+               "largest disagreement at which the anchor flow is used, px")
+          .Add("reanchor_margin", &O::reanchor_margin, Between(-1, 2),
+               "beyond it, the anchor alone where it matches frame 0 better by this (-1 off)")
+          .Nest("triangulation", &O::triangulation, TriangulationOptions::Describe())
+          .Add("residual_scale_px", &O::residual_scale_px, Above(0, 1e4),
+               "confidence weight's residual scale, px")
+          .Add("smoothing_length_mm", &O::smoothing_length_mm, Between(0, 1e4),
+               "length over which the displacement is smoothed, mm")
+          .Choice("laplacian", &O::laplacian,
+                  {{"cotangent", LaplacianWeights::kCotangent},
+                   {"uniform", LaplacianWeights::kUniform}},
+                  "Laplacian weights of the smoothness")
+          .Choice("smoothness_reference", &O::smoothness_reference,
+                  {{"previous_frame", SmoothnessReference::kPreviousFrame},
+                   {"reference_frame", SmoothnessReference::kReferenceFrame}},
+                  "smooth each frame's motion or the displacement from the reference")
+          .Add("membrane_stretch", &O::membrane_stretch, Between(0, 100),
+               "triangles stretched beyond this are membranes (0 = off)")
+          .Add("boundary_smoothness", &O::boundary_smoothness, Between(0, 1),
+               "weight of the boundary vertices' smoothness rows")
+          .Add("temporal_weight", &O::temporal_weight, Above(0, 1e6),
+               "pull towards the previous frame's positions")
+          .Add("robust_scale_mm", &O::robust_scale_mm, Above(0, 1e4),
+               "robust solve: Cauchy scale, mm")
+          .Add("robust_iterations", &O::robust_iterations, Between(0, 10),
+               "robust solve: reweighting iterations (0 = plain least squares)");
+  return table;
+}
+
 void TrackingOptions::Check() const {
-  Require(flow_margin_px >= 0 && flow_margin_px <= 1000, "flow_margin_px", flow_margin_px,
-          "must be in [0, 1000]");
-  Require(std::isfinite(min_facing_cosine) && min_facing_cosine >= 0 && min_facing_cosine < 1,
-          "min_facing_cosine", min_facing_cosine, "must be in [0, 1)");
-  Require(std::isfinite(depth_tolerance_mm) && depth_tolerance_mm > 0, "depth_tolerance_mm",
-          depth_tolerance_mm, "must be positive");
-  Require(std::isfinite(image_margin_px) && image_margin_px >= 0, "image_margin_px",
-          image_margin_px, "must be non-negative");
-  Require(patch_radius_px >= 0 && patch_radius_px <= 20, "patch_radius_px", patch_radius_px,
-          "must be in [0, 20]");
-  Require(large_patch_radius_px >= 0 && large_patch_radius_px <= 30, "large_patch_radius_px",
-          large_patch_radius_px, "must be 0 to 30");
-  Require(std::isfinite(min_gradient) && min_gradient >= 0, "min_gradient", min_gradient,
-          "must be non-negative");
-  Require(std::isfinite(min_correlation) && min_correlation >= -1 && min_correlation <= 1,
-          "min_correlation", min_correlation, "must be in [-1, 1]");
-  Require(std::isfinite(anchor_weight) && anchor_weight >= 0 && anchor_weight <= 1, "anchor_weight",
-          anchor_weight, "must be in [0, 1]");
-  Require(std::isfinite(anchor_agreement_px) && anchor_agreement_px > 0, "anchor_agreement_px",
-          anchor_agreement_px, "must be positive");
-  Require(std::isfinite(reanchor_margin) && reanchor_margin <= 2, "reanchor_margin",
-          reanchor_margin, "must be at most 2 (negative = off)");
+  Describe().CheckRanges(*this, "tracking");
+  Require(membrane_stretch == 0 || membrane_stretch > 1, "membrane_stretch", membrane_stretch,
+          "must be 0 (off) or above 1");
   triangulation.Check();
-  Require(std::isfinite(residual_scale_px) && residual_scale_px > 0, "residual_scale_px",
-          residual_scale_px, "must be positive");
-  Require(std::isfinite(smoothing_length_mm) && smoothing_length_mm >= 0, "smoothing_length_mm",
-          smoothing_length_mm, "must be non-negative");
-  Require(std::isfinite(membrane_stretch) && (membrane_stretch == 0 || membrane_stretch > 1),
-          "membrane_stretch", membrane_stretch, "must be 0 (off) or above 1");
-  Require(std::isfinite(boundary_smoothness) && boundary_smoothness >= 0 &&
-              boundary_smoothness <= 1,
-          "boundary_smoothness", boundary_smoothness, "must be in [0, 1]");
-  Require(std::isfinite(robust_scale_mm) && robust_scale_mm > 0, "robust_scale_mm",
-          robust_scale_mm, "must be positive");
-  Require(robust_iterations >= 0 && robust_iterations <= 10, "robust_iterations",
-          robust_iterations, "must be in [0, 10]");
-  Require(std::isfinite(temporal_weight) && temporal_weight > 0, "temporal_weight", temporal_weight,
-          "must be positive (it keeps regions no camera sees in place)");
 }
 
 

@@ -73,6 +73,7 @@
 #include "capture/triangulation.h"
 #include "core/image.h"
 #include "core/mesh.h"
+#include "core/option_table.h"
 #include "core/sequence.h"
 
 namespace facecap {
@@ -231,6 +232,8 @@ struct TrackingOptions {
 
   // Throws InvalidInput naming the field and the bad value.
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<TrackingOptions>& Describe();
 };
 
 // Quality of one tracked frame.

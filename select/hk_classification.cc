@@ -20,11 +20,16 @@ std::string ToString(HkClass c) {
   return "unknown";
 }
 
+const OptionTable<HkOptions>& HkOptions::Describe() {
+  using O = HkOptions;
+  static const OptionTable<O> table = OptionTable<O>().Add(
+      "flat_sagitta_mm", &O::flat_sagitta_mm, Above(0, 100),
+      "HK zero bands: curvature whose sagitta over the patch is below this is zero");
+  return table;
+}
+
 void HkOptions::Check() const {
-  if (!(flat_sagitta_mm > 0) || !std::isfinite(flat_sagitta_mm)) {
-    throw InvalidInput("hk flat_sagitta_mm must be positive, got " +
-                       std::to_string(flat_sagitta_mm));
-  }
+  Describe().CheckRanges(*this, "hk");
   if (!(patch_mm > 0) || !std::isfinite(patch_mm)) {
     throw InvalidInput("hk patch_mm must be positive, got " + std::to_string(patch_mm));
   }

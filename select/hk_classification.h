@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/curvature.h"
+#include "core/option_table.h"
 
 namespace facecap {
 
@@ -41,6 +42,8 @@ struct HkOptions {
   void Check() const;  // throws InvalidInput
   double EpsH() const;  // 1/mm
   double EpsK() const;  // 1/mm^2
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<HkOptions>& Describe();
 };
 
 // The class of one vertex from H (1/mm) and K (1/mm^2).

@@ -447,17 +447,24 @@ std::vector<int> MergeSmallSegments(const VertexAdjacency& adjacency, const Posi
 
 // ---------------------------------------------------------------------------------------------
 
+const OptionTable<RangeOfMotionOptions>& RangeOfMotionOptions::Describe() {
+  using O = RangeOfMotionOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("min_edge_frequency", &O::min_edge_frequency, Above(0, 1),
+               "range of motion: fraction of frames an edge must appear in")
+          .Add("dbscan_eps_mm", &O::dbscan_eps_mm, Above(0, 1e4),
+               "range of motion: DBSCAN radius, mm")
+          .Add("dbscan_min_points", &O::dbscan_min_points, Between(1, 1e6),
+               "range of motion: DBSCAN core points");
+  return table;
+}
+
 void RangeOfMotionOptions::Check() const {
+  Describe().CheckRanges(*this, "range_of_motion");
   const auto fail = [](const std::string& field, const std::string& rule, double value) {
-    throw InvalidInput("range_of_motion " + field + " must be " + rule + ", got " + Num(value));
+    throw InvalidInput("range_of_motion." + field + " must be " + rule + ", got " + Num(value));
   };
-  if (!(min_edge_frequency > 0 && min_edge_frequency <= 1)) {
-    fail("min_edge_frequency", "in (0, 1]", min_edge_frequency);
-  }
-  if (!(dbscan_eps_mm > 0) || !std::isfinite(dbscan_eps_mm)) {
-    fail("dbscan_eps_mm", "positive", dbscan_eps_mm);
-  }
-  if (dbscan_min_points < 1) fail("dbscan_min_points", ">= 1", dbscan_min_points);
   if (!(anchor_distance_mm >= 0) || !std::isfinite(anchor_distance_mm)) {
     fail("anchor_distance_mm", ">= 0", anchor_distance_mm);
   }

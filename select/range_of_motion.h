@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/geometry.h"
+#include "core/option_table.h"
 #include "select/segmentation.h"
 #include "select/selection.h"
 
@@ -52,6 +53,8 @@ struct RangeOfMotionOptions {
   // segmentation's limit, one 3 mm curvature patch.
   double min_area_mm2 = 7.07;
   void Check() const;  // throws InvalidInput naming the field and its value
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<RangeOfMotionOptions>& Describe();
 };
 
 struct RangeOfMotionCurve {

@@ -66,12 +66,15 @@ std::vector<std::vector<int>> Segmentation::Members() const {
   return members;
 }
 
-void SegmentationOptions::Check() const {
-  if (!(min_area_mm2 >= 0) || !std::isfinite(min_area_mm2)) {
-    throw InvalidInput("segmentation min_area_mm2 must be >= 0, got " +
-                       std::to_string(min_area_mm2));
-  }
+const OptionTable<SegmentationOptions>& SegmentationOptions::Describe() {
+  using O = SegmentationOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>().Add("min_area_mm2", &O::min_area_mm2, Between(0, 1e6),
+                           "segments smaller than this merge into a neighbour, mm^2");
+  return table;
 }
+
+void SegmentationOptions::Check() const { Describe().CheckRanges(*this, "segmentation"); }
 
 Segmentation SegmentByLabels(const VertexAdjacency& adjacency, const PositionsD& positions,
                              const std::vector<uint8_t>& labels,

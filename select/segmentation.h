@@ -8,6 +8,7 @@
 
 #include "core/geometry.h"
 #include "core/mesh.h"
+#include "core/option_table.h"
 
 namespace facecap {
 
@@ -29,6 +30,8 @@ struct SegmentationOptions {
   // curvature estimate can resolve.
   double min_area_mm2 = 7.07;
   void Check() const;  // throws InvalidInput
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<SegmentationOptions>& Describe();
 };
 
 // Connected regions of equal `labels` (per vertex), small ones merged (area from

@@ -30,10 +30,31 @@ RangeOfMotionMode ParseRangeOfMotionMode(const std::string& text) {
   throw InvalidInput("unknown range-of-motion mode '" + text + "' (choose auto, on or off)");
 }
 
-void SelectJob::Check() const {
+const OptionTable<SelectOptions>& SelectOptions::Describe() {
+  using O = SelectOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Nest("selection", &O::selection, SelectionOptions::Describe())
+          .Nest("analysis", &O::analysis, SequenceAnalysisOptions::Describe())
+          .Choice("range_of_motion_mode", &O::range_of_motion_mode,
+                  {{"auto", RangeOfMotionMode::kAuto},
+                   {"on", RangeOfMotionMode::kOn},
+                   {"off", RangeOfMotionMode::kOff}},
+                  "edge refinement over the frames")
+          .Nest("range_of_motion", &O::range_of_motion, RangeOfMotionOptions::Describe())
+          .Nest("greedy", &O::greedy, GreedyPlacementOptions::Describe())
+          .Add("write_picture", &O::write_picture, "render selection.png");
+  return table;
+}
+
+void SelectOptions::Check() const {
+  Describe().CheckRanges(*this, "select");
   analysis.Check();
   range_of_motion.Check();
   greedy.Check();
+}
+
+void SelectInputs::Check() const {
   if (sequence.empty()) throw InvalidInput("select: no sequence given (--sequence)");
   if (out_dir.empty()) throw InvalidInput("select: no output folder given (--out DIR)");
   if (landmarks.empty() && !mm_per_unit) {
@@ -43,14 +64,13 @@ void SelectJob::Check() const {
   if (mm_per_unit && (!(*mm_per_unit > 0) || !std::isfinite(*mm_per_unit))) {
     throw InvalidInput("--mm-per-unit must be positive");
   }
-  if (selection.num_points < 1) throw InvalidInput("--points must be at least 1");
 }
 
 namespace {
 
 // The rom-greedy strategy (select_stage.h): the layout of interpolate/greedy_placement.h on every
 // frame of `sequence`, as Selection (roles landmark, farthest, greedy) and its summary.
-Selection SelectRomGreedy(const SelectJob& job, const MeshSequence& sequence,
+Selection SelectRomGreedy(const SelectOptions& options, const MeshSequence& sequence,
                           const VertexAdjacency& adjacency, const Segmentation& segments,
                           const std::vector<CharacteristicPoint>& characteristic,
                           double mm_per_unit, RomGreedySummary* summary) {
@@ -58,7 +78,7 @@ Selection SelectRomGreedy(const SelectJob& job, const MeshSequence& sequence,
   std::vector<PositionsD> frames(sequence.num_frames());
   for (int f = 0; f < sequence.num_frames(); ++f) frames[f] = sequence.Frame(f).cast<double>();
   const PositionsD neutral = frames[0];
-  const GreedyFrames selection_frames = PrepareGreedyFrames(neutral, frames, job.greedy);
+  const GreedyFrames selection_frames = PrepareGreedyFrames(neutral, frames, options.greedy);
   frames.clear();
   summary->selection_frames = static_cast<int>(selection_frames.frames.size());
   summary->modes_kept = selection_frames.modes_kept;
@@ -77,7 +97,7 @@ Selection SelectRomGreedy(const SelectJob& job, const MeshSequence& sequence,
   const RbfOptions rbf;  // the evaluation's interpolant
   const GreedyPlacement placement =
       SelectGreedyPoints(sequence.topology(), adjacency, selection_frames, fixed,
-                         job.selection.num_points, rbf, job.greedy);
+                         options.selection.num_points, rbf, options.greedy);
   summary->base_points = placement.base_points;
   summary->round_points = placement.round_points;
   for (const double rms : placement.round_rms) summary->round_rms_mm.push_back(rms * mm_per_unit);
@@ -120,52 +140,52 @@ Selection SelectRomGreedy(const SelectJob& job, const MeshSequence& sequence,
   return selection;
 }
 
-SelectResult ComputeOn(const SelectJob& job, const MeshSequence& sequence, double seconds_read) {
+SelectResult ComputeOn(const SelectInputs& inputs, const SelectOptions& options, const MeshSequence& sequence, double seconds_read) {
   SelectResult r;
   Stopwatch watch;
   r.num_frames = sequence.num_frames();
   r.num_vertices = sequence.num_vertices();
   const Mesh frame0_mesh = sequence.FrameMesh(0);
-  r.mm_per_unit = ResolveMmPerUnit(frame0_mesh, job.mm_per_unit, job.landmarks,
-                                   job.intercanthal_mm, job.population, &r.scale_source);
+  r.mm_per_unit = ResolveMmPerUnit(frame0_mesh, inputs.mm_per_unit, inputs.landmarks,
+                                   inputs.intercanthal_mm, inputs.population, &r.scale_source);
   std::vector<CharacteristicPoint> characteristic;
-  if (!job.landmarks.empty()) {
-    LandmarkSet landmarks = ReadLandmarks(job.landmarks);
-    ResolveLandmarks(&landmarks, frame0_mesh, job.landmarks);
+  if (!inputs.landmarks.empty()) {
+    LandmarkSet landmarks = ReadLandmarks(inputs.landmarks);
+    ResolveLandmarks(&landmarks, frame0_mesh, inputs.landmarks);
     for (const auto& l : landmarks.landmarks) characteristic.push_back({l.vertex, l.name});
   }
-  job.selection.Check(r.num_vertices, static_cast<int>(characteristic.size()));
-  const bool wants_motion = job.selection.quota == QuotaMode::kMotion;
-  const bool rom_greedy = job.selection.strategy == SelectionStrategy::kRomGreedy;
+  options.selection.Check(r.num_vertices, static_cast<int>(characteristic.size()));
+  const bool wants_motion = options.selection.quota == QuotaMode::kMotion;
+  const bool rom_greedy = options.selection.strategy == SelectionStrategy::kRomGreedy;
   if (r.num_frames < 2 && rom_greedy) {
     throw InvalidInput("the sequence has one frame, but --strategy rom-greedy needs the frames of "
                        "a range of motion (its training frames)");
   }
-  if (r.num_frames < 2 && (job.range_of_motion_mode == RangeOfMotionMode::kOn || wants_motion)) {
+  if (r.num_frames < 2 && (options.range_of_motion_mode == RangeOfMotionMode::kOn || wants_motion)) {
     throw InvalidInput("the sequence has one frame, but " +
                        std::string(wants_motion ? "--quota motion" : "--range-of-motion on") +
                        " needs the frames of a range of motion");
   }
-  if (job.range_of_motion_mode == RangeOfMotionMode::kOn && characteristic.empty()) {
+  if (options.range_of_motion_mode == RangeOfMotionMode::kOn && characteristic.empty()) {
     throw InvalidInput("--range-of-motion on needs characteristic points (--landmarks)");
   }
   r.seconds_read = seconds_read + watch.Seconds();
 
   watch = Stopwatch();
   const VertexAdjacency adjacency = BuildAdjacency(sequence.topology());
-  SequenceAnalysisOptions analysis_options = job.analysis;
-  analysis_options.hk.patch_mm = job.analysis.curvature.patch_mm;
+  SequenceAnalysisOptions analysis_options = options.analysis;
+  analysis_options.hk.patch_mm = options.analysis.curvature.patch_mm;
   r.analysis = AnalyzeSequence(sequence, adjacency, r.mm_per_unit, analysis_options);
   r.seconds_analysis = watch.Seconds();
 
   watch = Stopwatch();
   const PositionsD frame0 = sequence.Frame(0).cast<double>();
-  r.refined = job.range_of_motion_mode != RangeOfMotionMode::kOff && r.num_frames > 1 &&
+  r.refined = options.range_of_motion_mode != RangeOfMotionMode::kOff && r.num_frames > 1 &&
               !characteristic.empty();
   if (r.refined) {
     r.range_of_motion = RefineWithRangeOfMotion(adjacency, frame0, r.analysis.vertex_areas,
                                                 r.analysis.base, r.analysis.edge_frequency,
-                                                characteristic, r.mm_per_unit, job.range_of_motion);
+                                                characteristic, r.mm_per_unit, options.range_of_motion);
     r.segments = r.range_of_motion.segments;
   } else {
     r.segments = r.analysis.base;
@@ -174,7 +194,7 @@ SelectResult ComputeOn(const SelectJob& job, const MeshSequence& sequence, doubl
 
   watch = Stopwatch();
   if (rom_greedy) {
-    r.selection = SelectRomGreedy(job, sequence, adjacency, r.segments, characteristic,
+    r.selection = SelectRomGreedy(options, sequence, adjacency, r.segments, characteristic,
                                   r.mm_per_unit, &r.rom_greedy);
   } else {
     std::vector<double> weights;
@@ -183,7 +203,7 @@ SelectResult ComputeOn(const SelectJob& job, const MeshSequence& sequence, doubl
                                      VertexMotionRms(sequence, r.analysis.vertex_areas));
     }
     r.selection = SelectFeaturePoints(adjacency, frame0, r.analysis.vertex_areas, r.segments,
-                                      characteristic, weights, job.selection);
+                                      characteristic, weights, options.selection);
   }
   std::vector<int> vertices;
   for (const auto& p : r.selection.points) vertices.push_back(p.vertex);
@@ -194,29 +214,30 @@ SelectResult ComputeOn(const SelectJob& job, const MeshSequence& sequence, doubl
   return r;
 }
 
-MeshSequence LoadJobSequence(const SelectJob& job) {
-  job.Check();
-  return LoadSequence(job.sequence, job.cache, job.frames);
+MeshSequence LoadInputSequence(const SelectInputs& inputs, const SelectOptions& options) {
+  inputs.Check();
+  options.Check();
+  return LoadSequence(inputs.sequence, inputs.cache, inputs.frames);
 }
 
 }  // namespace
 
-SelectResult ComputeSelection(const SelectJob& job) {
+SelectResult ComputeSelection(const SelectInputs& inputs, const SelectOptions& options) {
   Stopwatch watch;
-  const MeshSequence sequence = LoadJobSequence(job);
-  return ComputeOn(job, sequence, watch.Seconds());
+  const MeshSequence sequence = LoadInputSequence(inputs, options);
+  return ComputeOn(inputs, options, sequence, watch.Seconds());
 }
 
 namespace {
 
 // feature_points.json's content (select/feature_points_file.h): the points with their
 // positions in the first frame, the segments with their quotas in mm^2.
-FeaturePointsFile SelectionFile(const SelectJob& job, const SelectResult& r,
+FeaturePointsFile SelectionFile(const SelectOptions& options, const SelectResult& r,
                                 const PositionsD& frame0) {
   FeaturePointsFile file;
-  file.requested = job.selection.num_points;
-  file.strategy = ToString(job.selection.strategy);
-  file.quota = ToString(job.selection.quota);
+  file.requested = options.selection.num_points;
+  file.strategy = ToString(options.selection.strategy);
+  file.quota = ToString(options.selection.quota);
   file.mm_per_unit = r.mm_per_unit;
   for (const auto& p : r.selection.points) {
     FeaturePointEntry e;
@@ -242,34 +263,34 @@ std::vector<float> ToVector(const Eigen::VectorXf& x) {
 
 }  // namespace
 
-SelectResult RunSelectJob(const SelectJob& job_in) {
+SelectResult RunSelect(const SelectInputs& inputs_in, const SelectOptions& options) {
   // The output folder is checked before the work and written as a whole (core/output_folder.h).
   const OutputFolderOptions out_options{"select",
-                                        job_in.force,
-                                        {job_in.sequence, job_in.cache, job_in.landmarks},
+                                        inputs_in.force,
+                                        {inputs_in.sequence, inputs_in.cache, inputs_in.landmarks},
                                         false,
-                                        job_in.out_flag};
-  CheckOutputFolder(job_in.out_dir, out_options);
+                                        inputs_in.out_flag};
+  CheckOutputFolder(inputs_in.out_dir, out_options);
   Stopwatch read_watch;
-  const MeshSequence sequence = LoadJobSequence(job_in);
-  SelectResult r = ComputeOn(job_in, sequence, read_watch.Seconds());
+  const MeshSequence sequence = LoadInputSequence(inputs_in, options);
+  SelectResult r = ComputeOn(inputs_in, options, sequence, read_watch.Seconds());
   Stopwatch watch;
   // Everything is computed: now write into the staging folder.
   {
     const std::filesystem::path parent =
-        std::filesystem::absolute(job_in.out_dir).lexically_normal().parent_path();
+        std::filesystem::absolute(inputs_in.out_dir).lexically_normal().parent_path();
     std::error_code ec;
     std::filesystem::create_directories(parent, ec);
     if (ec) throw IoError("cannot create " + parent.string() + ": " + ec.message());
   }
-  StagingFolder staging(job_in.out_dir, out_options);
-  SelectJob job = job_in;
-  job.out_dir = staging.dir();
+  StagingFolder staging(inputs_in.out_dir, out_options);
+  SelectInputs inputs = inputs_in;
+  inputs.out_dir = staging.dir();
   const Mesh mesh = sequence.FrameMesh(0);
   const PositionsD frame0 = sequence.Frame(0).cast<double>();
 
-  const FeaturePointsFile points = SelectionFile(job, r, frame0);
-  WriteFeaturePoints(job.out_dir + "/" + FileName(SessionFile::kFeaturePoints), points);
+  const FeaturePointsFile points = SelectionFile(options, r, frame0);
+  WriteFeaturePoints(inputs.out_dir + "/" + FileName(SessionFile::kFeaturePoints), points);
 
   VertexProperties curvature;
   curvature.AddFloat("H", ToVector(r.analysis.frame0.H));
@@ -277,35 +298,35 @@ SelectResult RunSelectJob(const SelectJob& job_in) {
   curvature.AddFloat("k1", ToVector(r.analysis.frame0.k1));
   curvature.AddFloat("k2", ToVector(r.analysis.frame0.k2));
   curvature.AddUchar("hk_class", r.analysis.frame0_class);
-  WriteMesh(job.out_dir + "/curvature.ply", mesh, curvature);
+  WriteMesh(inputs.out_dir + "/curvature.ply", mesh, curvature);
 
   VertexProperties segments;
   segments.AddInt("segment", std::vector<int32_t>(r.segments.segment_of.begin(),
                                                   r.segments.segment_of.end()));
   segments.colors = SegmentColours(r.segments);
-  WriteMesh(job.out_dir + "/segments.ply", mesh, segments);
+  WriteMesh(inputs.out_dir + "/segments.ply", mesh, segments);
 
-  if (job.write_picture) {
-    WriteSelectionPicture(job.out_dir + "/" + FileName(SessionFile::kSelectionPicture), mesh,
+  if (options.write_picture) {
+    WriteSelectionPicture(inputs.out_dir + "/" + FileName(SessionFile::kSelectionPicture), mesh,
                           r.segments, r.selection, r.refined ? &r.range_of_motion : nullptr);
   }
   r.seconds_write = watch.Seconds();
 
   json report;
-  report["input"] = {{"sequence", job.sequence}, {"cache", job.cache},
-                     {"landmarks", job.landmarks}, {"frames", r.num_frames},
+  report["input"] = {{"sequence", inputs.sequence}, {"cache", inputs.cache},
+                     {"landmarks", inputs.landmarks}, {"frames", r.num_frames},
                      {"vertices", r.num_vertices}};
   report["scale"] = {{"mm_per_unit", r.mm_per_unit}, {"source", r.scale_source}};
-  const auto& c = job.analysis.curvature;
+  const auto& c = options.analysis.curvature;
   report["parameters"] = {
-      {"points", job.selection.num_points},
-      {"strategy", ToString(job.selection.strategy)},
-      {"quota", ToString(job.selection.quota)},
-      {"seed", job.selection.seed},
+      {"points", options.selection.num_points},
+      {"strategy", ToString(options.selection.strategy)},
+      {"quota", ToString(options.selection.quota)},
+      {"seed", options.selection.seed},
       {"curvature", {{"patch_mm", c.patch_mm}, {"max_rings", c.max_rings},
                      {"fit", ToString(c.fit)}, {"param", ToString(c.param)}}},
-      {"hk", {{"eps_h_per_mm", job.analysis.hk.EpsH()}, {"eps_k_per_mm2", job.analysis.hk.EpsK()}}},
-      {"min_segment_area_mm2", job.analysis.segmentation.min_area_mm2},
+      {"hk", {{"eps_h_per_mm", options.analysis.hk.EpsH()}, {"eps_k_per_mm2", options.analysis.hk.EpsK()}}},
+      {"min_segment_area_mm2", options.analysis.segmentation.min_area_mm2},
       {"range_of_motion", r.refined}};
   report["segmentation"] = {{"raw_regions_frame0_modal", r.analysis.base.raw_regions},
                             {"base_segments", r.analysis.base.num_segments()},
@@ -320,16 +341,16 @@ SelectResult RunSelectJob(const SelectJob& job_in) {
          {"max_path_distance_mm", c.max_path_distance_mm}, {"rejected", c.rejected}});
   }
   report["coverage"] = {{"radius_mm", r.coverage_radius_mm}, {"bound_mm", r.coverage_bound_mm}};
-  if (job.selection.strategy == SelectionStrategy::kRomGreedy) {
+  if (options.selection.strategy == SelectionStrategy::kRomGreedy) {
     const RomGreedySummary& g = r.rom_greedy;
     json rounds = json::array();
     for (size_t i = 0; i < g.round_points.size(); ++i) {
       rounds.push_back({{"points", g.round_points[i]}, {"residual_rms_mm", g.round_rms_mm[i]}});
     }
     report["rom_greedy"] = {
-        {"options", {{"base_fraction", job.greedy.base_fraction}, {"growth", job.greedy.growth},
-                     {"spacing", job.greedy.spacing}, {"max_frames", job.greedy.max_frames},
-                     {"denoise", job.greedy.denoise}}},
+        {"options", {{"base_fraction", options.greedy.base_fraction}, {"growth", options.greedy.growth},
+                     {"spacing", options.greedy.spacing}, {"max_frames", options.greedy.max_frames},
+                     {"denoise", options.greedy.denoise}}},
         {"interpolant", RbfKernelName(RbfOptions().kernel)},
         {"selection_frames", g.selection_frames},
         {"pca_modes_kept", g.modes_kept},
@@ -346,7 +367,7 @@ SelectResult RunSelectJob(const SelectJob& job_in) {
                          {"write", r.seconds_write}};
   // The segments as feature_points.json has them (one writer: select/feature_points_file.h).
   report["segments"] = FeaturePointsJson(points)["segments"];
-  WriteJsonWithTimings(job.out_dir + "/" + FileName(SessionFile::kSelectReport), report, 1);
+  WriteJsonWithTimings(inputs.out_dir + "/" + FileName(SessionFile::kSelectReport), report, 1);
   staging.Commit();
   return r;
 }

@@ -16,6 +16,7 @@
 #include <optional>
 #include <string>
 
+#include "core/option_table.h"
 #include "core/sequence.h"
 #include "interpolate/greedy_placement.h"
 #include "select/range_of_motion.h"
@@ -31,7 +32,9 @@ enum class RangeOfMotionMode {
 };
 RangeOfMotionMode ParseRangeOfMotionMode(const std::string& text);  // auto|on|off
 
-struct SelectJob {
+// What the stage reads and where it writes: the flags of `facecap select` without a session, or
+// the session's files (pipeline/stage_options.h: SessionSelectInputs).
+struct SelectInputs {
   std::string sequence;   // a mesh, a folder of meshes or a glob ("frames/*.ply")
   std::string cache;      // optional PC2 with the frames of a topology mesh
   std::string landmarks;  // landmarks.json: the characteristic points (and the scale)
@@ -46,6 +49,12 @@ struct SelectJob {
   bool force = false;
   // The flag that named out_dir, for messages ("--out"; "" for a session's select/).
   std::string out_flag = "--out";
+
+  void Check() const;  // throws InvalidInput
+};
+
+// How the stage selects: session.yaml's select: section and the flags of `facecap select`.
+struct SelectOptions {
   SelectionOptions selection;
   SequenceAnalysisOptions analysis;
   RangeOfMotionOptions range_of_motion;
@@ -54,6 +63,8 @@ struct SelectJob {
   bool write_picture = true;
 
   void Check() const;  // throws InvalidInput
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<SelectOptions>& Describe();
 };
 
 // What the rom-greedy strategy measured (residuals in mm, per vertex and selection frame, against
@@ -88,10 +99,10 @@ struct SelectResult {
 };
 
 // Runs the stage without writing anything (for tests and for callers that write elsewhere).
-SelectResult ComputeSelection(const SelectJob& job);
-// Runs the stage and writes its outputs into job.out_dir as a whole (core/output_folder.h: a
-// folder facecap select did not write is refused unless job.force; the inputs may not lie in
+SelectResult ComputeSelection(const SelectInputs& inputs, const SelectOptions& options);
+// Runs the stage and writes its outputs into inputs.out_dir as a whole (core/output_folder.h: a
+// folder facecap select did not write is refused unless inputs.force; the inputs may not lie in
 // it). Nothing is written unless the computation succeeded; a failure leaves out_dir as it was.
-SelectResult RunSelectJob(const SelectJob& job);
+SelectResult RunSelect(const SelectInputs& inputs, const SelectOptions& options);
 
 }  // namespace facecap

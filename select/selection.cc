@@ -112,6 +112,7 @@ std::string ToString(PointRole r) {
 }
 
 void SelectionOptions::Check(int num_vertices, int num_characteristic) const {
+  Describe().CheckRanges(*this, "selection");
   if (num_points < num_characteristic) {
     throw InvalidInput("--points " + std::to_string(num_points) + " is below the " +
                        std::to_string(num_characteristic) +
@@ -121,7 +122,6 @@ void SelectionOptions::Check(int num_vertices, int num_characteristic) const {
     throw InvalidInput("--points " + std::to_string(num_points) + " is above the mesh's " +
                        std::to_string(num_vertices) + " vertices");
   }
-  if (num_points < 1) throw InvalidInput("--points must be at least 1");
 }
 
 std::vector<int> LargestRemainderQuotas(const std::vector<double>& weights,
@@ -387,6 +387,25 @@ double CoverageRadius(const VertexAdjacency& adjacency, const PositionsD& positi
   double radius = 0;
   for (const double x : d) radius = std::max(radius, x);
   return radius;
+}
+
+const OptionTable<SelectionOptions>& SelectionOptions::Describe() {
+  using O = SelectionOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Add("num_points", &O::num_points, Between(1, 1e8),
+               "N feature points, including the characteristic points")
+          .Choice("strategy", &O::strategy,
+                  {{"paper", SelectionStrategy::kPaper},
+                   {"fps", SelectionStrategy::kFarthest},
+                   {"random", SelectionStrategy::kRandom},
+                   {"rom-greedy", SelectionStrategy::kRomGreedy}},
+                  "paper (segments), fps (farthest-point), random or rom-greedy (the layout for "
+                  "the training-free interpolant, on the range of motion)")
+          .Choice("quota", &O::quota, {{"area", QuotaMode::kArea}, {"motion", QuotaMode::kMotion}},
+                  "segment quotas by area (the paper) or by area times motion")
+          .Add("seed", &O::seed, Between(0, 4294967295.0), "seed of the random strategy");
+  return table;
 }
 
 }  // namespace facecap

@@ -14,6 +14,7 @@
 
 #include "core/geometry.h"
 #include "core/mesh.h"
+#include "core/option_table.h"
 #include "select/segmentation.h"
 
 namespace facecap {
@@ -63,11 +64,13 @@ struct SegmentQuota {
 };
 
 struct SelectionOptions {
-  int num_points = 100;  // N, including the characteristic points
+  int num_points = 500;  // N, including the characteristic points
   SelectionStrategy strategy = SelectionStrategy::kPaper;
   QuotaMode quota = QuotaMode::kArea;
   uint32_t seed = 1;     // the random baseline only
   void Check(int num_vertices, int num_characteristic) const;  // throws InvalidInput
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<SelectionOptions>& Describe();
 };
 
 struct Selection {

@@ -9,6 +9,16 @@
 
 namespace facecap {
 
+const OptionTable<SequenceAnalysisOptions>& SequenceAnalysisOptions::Describe() {
+  using O = SequenceAnalysisOptions;
+  static const OptionTable<O> table =
+      OptionTable<O>()
+          .Nest("curvature", &O::curvature, CurvatureOptions::Describe())
+          .Nest("hk", &O::hk, HkOptions::Describe())
+          .Nest("segmentation", &O::segmentation, SegmentationOptions::Describe());
+  return table;
+}
+
 void SequenceAnalysisOptions::Check() const {
   curvature.Check();
   hk.Check();

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/curvature.h"
+#include "core/option_table.h"
 #include "core/sequence.h"
 #include "select/hk_classification.h"
 #include "select/segmentation.h"
@@ -19,6 +20,8 @@ struct SequenceAnalysisOptions {
   HkOptions hk;
   SegmentationOptions segmentation;
   void Check() const;
+  // Its fields with their ranges and help (core/option_table.h).
+  static const OptionTable<SequenceAnalysisOptions>& Describe();
 };
 
 struct SequenceAnalysis {

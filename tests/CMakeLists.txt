@@ -152,3 +152,4 @@ facecap_add_test(output_safety_cli_test app/output_safety_cli_test.cc
 facecap_add_test(process_test core/process_test.cc)
 facecap_add_test(determinism_cli_test app/determinism_cli_test.cc LIBS facecap_capture facecap_synth)
 facecap_add_test(json_file_test core/json_file_test.cc)
+facecap_add_test(option_table_test core/option_table_test.cc LIBS nlohmann_json::nlohmann_json)

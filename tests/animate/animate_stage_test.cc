@@ -202,10 +202,11 @@ TEST(AnimateStage, TrainReconstructRoundTripsAndErrors) {
   }
   {
     SCOPED_TRACE("a C3D written by facecap export: the same animation (mm, m, any order)");
-    ExportJob e;
+    ExportInputs e;
     e.session = s;
-    e.formats = {"c3d"};
-    RunExport(e);
+    ExportOptions c3d;
+    c3d.formats = "c3d";
+    RunExport(e, c3d);
     job.trajectories = s + "/export/feature_points.c3d";
     job.out_dir = dir.File("from_c3d");
     const AnimateResult r = RunAnimate(job);

@@ -27,10 +27,11 @@ TEST(ExportBlender, GlbAndPc2PlayInBlender) {
   }
   TempDir dir;
   const MeshSequence s = testing::WriteTinySession(dir.File("s"), 25.0);
-  ExportJob job;
-  job.session = dir.File("s");
-  job.formats = ParseExportFormats("pc2,glb");
-  RunExport(job);
+  ExportInputs inputs;
+  inputs.session = dir.File("s");
+  ExportOptions options;
+  options.formats = "pc2,glb";
+  RunExport(inputs, options);
 
   Stopwatch watch;
   const std::string script = std::string(FACECAP_SOURCE_DIR) + "/tests/export/blender_check.py";

@@ -21,17 +21,23 @@ namespace {
 namespace fs = std::filesystem;
 using testing::TempDir;
 
-ExportJob Job(const TempDir& dir, const std::string& formats) {
-  ExportJob job;
-  job.session = dir.File("s");
-  job.formats = ParseExportFormats(formats);
+// One call of the stage: what it reads and how it exports.
+struct ExportCall {
+  ExportInputs inputs;
+  ExportOptions options;
+};
+
+ExportCall Job(const TempDir& dir, const std::string& formats) {
+  ExportCall job;
+  job.inputs.session = dir.File("s");
+  job.options.formats = formats;
   return job;
 }
 
 TEST(ExportStage, WritesEveryFormat) {
   TempDir dir;
   const MeshSequence s = testing::WriteTinySession(dir.File("s"));
-  const ExportResult r = RunExport(Job(dir, "c3d,pc2,glb,obj"));
+  const ExportResult r = RunExport(Job(dir, "c3d,pc2,glb,obj").inputs, Job(dir, "c3d,pc2,glb,obj").options);
   EXPECT_EQ(r.rate_source, "session.yaml");
   EXPECT_EQ(r.frames_per_second, 25.0);
   EXPECT_EQ(r.start_frame, 4.0f);
@@ -63,10 +69,10 @@ TEST(ExportStage, RateFromThePc2WithoutSessionYamlOrFromTheOption) {
   TempDir dir;
   testing::WriteTinySession(dir.File("s"));
   fs::remove(dir.File("s/session.yaml"));
-  ExportJob job = Job(dir, "pc2");
-  EXPECT_EQ(RunExport(job).frames_per_second, 30.0);
-  job.frames_per_second = 50.0;
-  const ExportResult r = RunExport(job);
+  ExportCall job = Job(dir, "pc2");
+  EXPECT_EQ(RunExport(job.inputs, job.options).frames_per_second, 30.0);
+  job.inputs.frames_per_second = 50.0;
+  const ExportResult r = RunExport(job.inputs, job.options);
   EXPECT_EQ(r.rate_source, "--fps");
   EXPECT_EQ(ReadPc2(dir.File("s/export/sequence.pc2")).sample_rate, 50.0f);
   // The export folder holds exactly the last export.
@@ -80,12 +86,12 @@ TEST(ExportStage, AnotherSequenceByOption) {
   other.Restrict({1, 3});
   WriteMesh(dir.File("o.ply"), other.FrameMesh(0));
   WriteSequencePc2(dir.File("o.pc2"), other);
-  ExportJob job = Job(dir, "c3d");
-  job.sequence = dir.File("o.ply");
-  job.cache = dir.File("o.pc2");
-  job.max_point_offset_mm = 100.0;
-  job.out_dir = dir.File("out");
-  EXPECT_EQ(RunExport(job).num_frames, 2);
+  ExportCall job = Job(dir, "c3d");
+  job.inputs.sequence = dir.File("o.ply");
+  job.inputs.cache = dir.File("o.pc2");
+  job.options.max_point_offset_mm = 100.0;
+  job.inputs.out_dir = dir.File("out");
+  EXPECT_EQ(RunExport(job.inputs, job.options).num_frames, 2);
   EXPECT_EQ(ReadC3d(dir.File("out/feature_points.c3d")).points.num_frames, 2);
 }
 
@@ -98,20 +104,20 @@ TEST(ExportStage, ErrorsWriteNothing) {
 
   // Feature points of a bigger mesh.
   std::ofstream(dir.File("big.json")) << R"({"mm_per_unit": 1, "points": [{"vertex": 30}]})";
-  ExportJob job = Job(dir, "c3d,glb");
-  job.feature_points = dir.File("big.json");
-  EXPECT_THROW(RunExport(job), TopologyError);
+  ExportCall job = Job(dir, "c3d,glb");
+  job.inputs.feature_points = dir.File("big.json");
+  EXPECT_THROW(RunExport(job.inputs, job.options), TopologyError);
   // Feature points whose recorded positions are elsewhere (another mesh of the same size).
   std::ofstream(dir.File("moved.json")) << R"({"points": [{"vertex": 3, "position": [0, 0, 0]}]})";
-  job.feature_points = dir.File("moved.json");
-  EXPECT_THROW(RunExport(job), TopologyError);
+  job.inputs.feature_points = dir.File("moved.json");
+  EXPECT_THROW(RunExport(job.inputs, job.options), TopologyError);
   // No feature points at all, for c3d.
-  job.feature_points = dir.File("none.json");
-  EXPECT_THROW(RunExport(job), IoError);
+  job.inputs.feature_points = dir.File("none.json");
+  EXPECT_THROW(RunExport(job.inputs, job.options), IoError);
   // No sequence.
   job = Job(dir, "glb");
   fs::rename(dir.File("s/reconstruct"), dir.File("s/r"));
-  EXPECT_THROW(RunExport(job), IoError);
+  EXPECT_THROW(RunExport(job.inputs, job.options), IoError);
   EXPECT_FALSE(fs::exists(dir.File("s/export")));
   // Nothing half-written beside it either.
   for (const auto& e : fs::directory_iterator(dir.File("s"))) {

@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <set>
 #include <string>
 
@@ -140,7 +142,7 @@ TEST(RunConfig, AnimateEvaluateAnimateAndExportSections) {
   EXPECT_NE(e.find("/s/session.yaml:10: animate.kk: unknown key"), std::string::npos) << e;
   const std::string e2 =
       ErrorOf(std::string(kSession) + "evaluate_animate:\n  percents: [2, 500]\n");
-  EXPECT_NE(e2.find(":10: evaluate_animate.percents[1]: must be 0.001 .. 100, got 500"),
+  EXPECT_NE(e2.find(":10: evaluate_animate.percents[1]: must be > 0 and <= 100, got 500"),
             std::string::npos)
       << e2;
   const std::string e3 = ErrorOf(std::string(kSession) + "evaluate_animate:\n  percents: 2\n");
@@ -168,6 +170,50 @@ TEST(RunConfig, EveryKeyIsPrintedWithItsCommentAndReadsBack) {
   // The printed defaults are a valid config giving the defaults again.
   const RunConfig back = ParseRunConfig("defaults.yaml", std::string(kSession) + yaml);
   EXPECT_EQ(RunConfigYaml(back, false), RunConfigYaml(RunConfig{}, false));
+}
+
+// One description per option: the range the reader enforces is the one the stage's own Check()
+// enforces (they once disagreed: the config accepted 0 for select.range_of_motion.
+// min_edge_frequency, which RangeOfMotionOptions::Check() refuses). For every number key with a
+// bound, a value just outside it is refused by both, naming the key.
+TEST(RunConfig, EveryRangeIsTheOneTheStageChecks) {
+  int probed = 0;
+  for (const OptionField& f : RunConfigTable().fields()) {
+    if (f.type != OptionType::kInt && f.type != OptionType::kUInt32 &&
+        f.type != OptionType::kDouble) {
+      continue;
+    }
+    const std::string section = f.key.substr(0, f.key.find('.'));
+    for (const bool low : {true, false}) {
+      const double bound = low ? f.range.lo : f.range.hi;
+      if (!std::isfinite(bound)) continue;
+      const bool integer = f.type != OptionType::kDouble;
+      const bool open = low ? f.range.lo_open : f.range.hi_open;
+      const double step = integer ? 1.0 : std::max(1e-6, std::abs(bound) * 1e-6);
+      const double outside = open ? bound : (low ? bound - step : bound + step);
+      if (f.type == OptionType::kUInt32 && outside < 0) continue;  // not representable
+      if (f.type == OptionType::kUInt32 && outside > 4294967295.0) continue;
+      SCOPED_TRACE(f.key + " = " + FormatNumber(outside));
+      RunConfig c;
+      void* p = f.address(&c);
+      if (f.type == OptionType::kInt) *static_cast<int*>(p) = static_cast<int>(outside);
+      if (f.type == OptionType::kUInt32) *static_cast<uint32_t*>(p) = static_cast<uint32_t>(outside);
+      if (f.type == OptionType::kDouble) *static_cast<double*>(p) = outside;
+      EXPECT_THROW(CheckRunConfigSection(c, section), InvalidInput);
+      // The same value in session.yaml, as nested maps.
+      std::string yaml = std::string(kSession), indent;
+      std::string rest = f.key;
+      for (size_t dot; (dot = rest.find('.')) != std::string::npos; rest.erase(0, dot + 1)) {
+        yaml += indent + rest.substr(0, dot) + ":\n";
+        indent += "  ";
+      }
+      yaml += indent + rest + ": " + OptionValueText(f, &c) + "\n";
+      const std::string e = ErrorOf(yaml);
+      EXPECT_NE(e.find(f.key), std::string::npos) << e;
+      ++probed;
+    }
+  }
+  EXPECT_GT(probed, 200);
 }
 
 TEST(RunConfig, ResolvedSessionKeepsTheSessionBlocksAndReadsBack) {

@@ -127,19 +127,30 @@ TEST(StageCommands, SessionSectionThenFlags) {
     EXPECT_EQ(CountPoints(s + "/select/feature_points.json"), 30);
   }
   {
-    SCOPED_TRACE("an Options::Check() error names its section once");
+    SCOPED_TRACE("a value out of its range is refused at its key's line");
     const std::string text = std::string(kSessionBlocks) +
                              "landmarks:\n"
                              "  mesh_only_warning_mm: 0\n";
     WriteText(s + "/session.yaml", text);
     ASSERT_EQ(RunFacecap("landmarks " + s, &out), 1) << out;
     EXPECT_EQ(out, "facecap landmarks: error: " + fs::absolute(s).string() +
-                       "/session.yaml:" + std::to_string(LineOf(text, "landmarks:")) +
-                       ": landmarks: mesh_only_warning_mm must be positive, got 0\n");
-    // The same check reached through a flag: the command's name once too.
+                       "/session.yaml:" + std::to_string(LineOf(text, "  mesh_only_warning_mm")) +
+                       ": landmarks.mesh_only_warning_mm: must be > 0 and <= 10000, got 0\n");
+    // The same range reached through a flag (the flag takes it from the same table).
     WriteText(s + "/session.yaml", kSessionBlocks);
-    ASSERT_EQ(RunFacecap("landmarks " + s + " --frames 0", &out), 1) << out;
-    EXPECT_EQ(out, "facecap landmarks: error: frames must be at least 1, got 0\n");
+    ASSERT_EQ(RunFacecap("landmarks " + s + " --frames 0", &out), 2) << out;
+    EXPECT_EQ(out, "facecap landmarks: error: --frames: must be 1 .. 1000000, got 0 (see --help)\n");
+  }
+  {
+    SCOPED_TRACE("an Options::Check() error names its section once");
+    const std::string text = std::string(kSessionBlocks) +
+                             "animate:\n"
+                             "  holdout_every: 1\n";
+    WriteText(s + "/session.yaml", text);
+    ASSERT_EQ(RunFacecap("landmarks " + s, &out), 1) << out;
+    EXPECT_EQ(out, "facecap landmarks: error: " + fs::absolute(s).string() +
+                       "/session.yaml:" + std::to_string(LineOf(text, "animate:")) +
+                       ": animate: holdout_every must be 0 (none) or at least 2 (got 1)\n");
   }
   {
     SCOPED_TRACE("the session form refuses the file form's flags; the file form needs them");

@@ -27,6 +27,12 @@
 namespace facecap {
 namespace {
 
+// One call of the stage: what it reads and how it selects.
+struct SelectCall {
+  SelectInputs inputs;
+  SelectOptions options;
+};
+
 // RMS over vertices and frames of the training-free reconstruction of `test` from `points`.
 double TrainingFreeRms(const Mesh& mesh, const PositionsD& rest, const std::vector<int>& points,
                        const std::vector<PositionsD>& test) {
@@ -78,16 +84,16 @@ TEST(SelectRomGreedyTest, RangeOfMotionOnTheSyntheticFace) {
   WriteLandmarks(dir.File("landmarks.json"), landmarks);
 
   const int n = static_cast<int>(0.05 * rest.rows());
-  SelectJob job;
-  job.sequence = dir.File("seq.ply");
-  job.cache = dir.File("seq.pc2");
-  job.landmarks = dir.File("landmarks.json");
-  job.mm_per_unit = 1.0;
-  job.selection.num_points = n;
-  job.selection.strategy = SelectionStrategy::kRomGreedy;
-  job.out_dir = dir.File("greedy");
-  job.write_picture = false;
-  const SelectResult greedy = RunSelectJob(job);
+  SelectCall job;
+  job.inputs.sequence = dir.File("seq.ply");
+  job.inputs.cache = dir.File("seq.pc2");
+  job.inputs.landmarks = dir.File("landmarks.json");
+  job.inputs.mm_per_unit = 1.0;
+  job.options.selection.num_points = n;
+  job.options.selection.strategy = SelectionStrategy::kRomGreedy;
+  job.inputs.out_dir = dir.File("greedy");
+  job.options.write_picture = false;
+  const SelectResult greedy = RunSelect(job.inputs, job.options);
   {
     SCOPED_TRACE("N distinct points, the landmarks first, then the base and the rounds");
     ASSERT_EQ(static_cast<int>(greedy.selection.points.size()), n);
@@ -115,7 +121,7 @@ TEST(SelectRomGreedyTest, RangeOfMotionOnTheSyntheticFace) {
   {
     SCOPED_TRACE("the rounds: residual falling, in report.json and feature_points.json");
     const RomGreedySummary& g = greedy.rom_greedy;
-    EXPECT_EQ(g.selection_frames, job.greedy.max_frames);
+    EXPECT_EQ(g.selection_frames, job.options.greedy.max_frames);
     EXPECT_EQ(g.modes_total, tracked.num_frames() - 1);
     EXPECT_NEAR(g.noise_sigma_mm, 0.05, 0.01);
     ASSERT_GE(g.round_rms_mm.size(), 2u);
@@ -123,13 +129,12 @@ TEST(SelectRomGreedyTest, RangeOfMotionOnTheSyntheticFace) {
       EXPECT_LT(g.round_rms_mm[r], g.round_rms_mm[r - 1]) << "round " << r;
     }
     EXPECT_LT(g.final_rms_mm, g.round_rms_mm.back());
-    std::ifstream report_in(job.out_dir + "/report.json");
+    std::ifstream report_in(job.inputs.out_dir + "/report.json");
     const nlohmann::json report = nlohmann::json::parse(report_in);
     EXPECT_EQ(report["parameters"]["strategy"], "rom-greedy");
     EXPECT_EQ(report["rom_greedy"]["rounds"].size(), g.round_rms_mm.size());
-    EXPECT_NEAR(report["rom_greedy"]["final_residual_rms_mm"].get<double>(), g.final_rms_mm,
-                1e-12);
-    std::ifstream points_in(job.out_dir + "/feature_points.json");
+    EXPECT_NEAR(report["rom_greedy"]["final_residual_rms_mm"].get<double>(), g.final_rms_mm, 1e-12);
+    std::ifstream points_in(job.inputs.out_dir + "/feature_points.json");
     const nlohmann::json points = nlohmann::json::parse(points_in);
     EXPECT_EQ(points["strategy"], "rom-greedy");
     ASSERT_EQ(static_cast<int>(points["points"].size()), n);
@@ -138,16 +143,17 @@ TEST(SelectRomGreedyTest, RangeOfMotionOnTheSyntheticFace) {
   }
   {
     SCOPED_TRACE("deterministic: the same layout again");
-    SelectJob again = job;
-    again.out_dir = dir.File("again");
-    EXPECT_EQ(Vertices(ComputeSelection(again).selection), Vertices(greedy.selection));
+    SelectCall again = job;
+    again.inputs.out_dir = dir.File("again");
+    EXPECT_EQ(Vertices(ComputeSelection(again.inputs, again.options).selection),
+              Vertices(greedy.selection));
   }
   {
     SCOPED_TRACE("left-out frames, training-free: better than the stage's farthest points");
-    SelectJob fps = job;
-    fps.selection.strategy = SelectionStrategy::kFarthest;
-    fps.range_of_motion_mode = RangeOfMotionMode::kOff;
-    const SelectResult farthest = ComputeSelection(fps);
+    SelectCall fps = job;
+    fps.options.selection.strategy = SelectionStrategy::kFarthest;
+    fps.options.range_of_motion_mode = RangeOfMotionMode::kOff;
+    const SelectResult farthest = ComputeSelection(fps.inputs, fps.options);
     ASSERT_EQ(static_cast<int>(farthest.selection.points.size()), n);
     const double greedy_rms = TrainingFreeRms(face.mesh, rest, Vertices(greedy.selection), test);
     const double fps_rms = TrainingFreeRms(face.mesh, rest, Vertices(farthest.selection), test);
@@ -157,19 +163,19 @@ TEST(SelectRomGreedyTest, RangeOfMotionOnTheSyntheticFace) {
   }
   {
     SCOPED_TRACE("one frame: one InvalidInput, nothing written");
-    SelectJob one = job;
-    one.sequence = dir.File("neutral.ply");
-    one.cache.clear();
-    one.out_dir = dir.File("one");
+    SelectCall one = job;
+    one.inputs.sequence = dir.File("neutral.ply");
+    one.inputs.cache.clear();
+    one.inputs.out_dir = dir.File("one");
     try {
-      RunSelectJob(one);
+      RunSelect(one.inputs, one.options);
       ADD_FAILURE() << "no error";
     } catch (const InvalidInput& e) {
       EXPECT_NE(std::string(e.what()).find("rom-greedy needs the frames of a range of motion"),
                 std::string::npos)
           << e.what();
     }
-    EXPECT_FALSE(std::filesystem::exists(one.out_dir));
+    EXPECT_FALSE(std::filesystem::exists(one.inputs.out_dir));
     EXPECT_THROW(ParseSelectionStrategy("greedy"), InvalidInput);
     EXPECT_EQ(ParseSelectionStrategy("rom-greedy"), SelectionStrategy::kRomGreedy);
   }

@@ -18,6 +18,12 @@
 namespace facecap {
 namespace {
 
+// One call of the stage: what it reads and how it selects.
+struct SelectCall {
+  SelectInputs inputs;
+  SelectOptions options;
+};
+
 namespace fs = std::filesystem;
 
 class SelectStage : public ::testing::Test {
@@ -45,14 +51,14 @@ class SelectStage : public ::testing::Test {
     WriteLandmarks(dir_.File("landmarks.json"), set);
   }
 
-  SelectJob Job(const std::string& out) const {
-    SelectJob job;
-    job.sequence = topology_;
-    job.cache = dir_.File("seq.pc2");
-    job.landmarks = dir_.File("landmarks.json");
-    job.selection.num_points = 80;
-    job.out_dir = dir_.File(out);
-    job.write_picture = false;
+  SelectCall Job(const std::string& out) const {
+    SelectCall job;
+    job.inputs.sequence = topology_;
+    job.inputs.cache = dir_.File("seq.pc2");
+    job.inputs.landmarks = dir_.File("landmarks.json");
+    job.options.selection.num_points = 80;
+    job.inputs.out_dir = dir_.File(out);
+    job.options.write_picture = false;
     return job;
   }
 
@@ -68,9 +74,9 @@ std::vector<int> Vertices(const SelectResult& r) {
 }
 
 TEST_F(SelectStage, WritesOutputsForTopologyPlusCache) {
-  SelectJob job = Job("out");
-  job.write_picture = true;
-  const SelectResult r = RunSelectJob(job);
+  SelectCall job = Job("out");
+  job.options.write_picture = true;
+  const SelectResult r = RunSelect(job.inputs, job.options);
   EXPECT_EQ(r.num_frames, 8);
   for (const char* f : {"feature_points.json", "segments.ply", "curvature.ply", "report.json",
                         "selection.png"}) {
@@ -96,63 +102,63 @@ TEST_F(SelectStage, WritesOutputsForTopologyPlusCache) {
 }
 
 TEST_F(SelectStage, FolderGlobAndCacheGiveTheSameSelection) {
-  const SelectResult a = ComputeSelection(Job("a"));
-  SelectJob folder = Job("b");
-  folder.sequence = dir_.File("frames");
-  folder.cache.clear();
-  SelectJob glob = Job("c");
-  glob.sequence = dir_.File("frames/f1*.ply");
-  glob.cache.clear();
+  const SelectResult a = ComputeSelection(Job("a").inputs, Job("a").options);
+  SelectCall folder = Job("b");
+  folder.inputs.sequence = dir_.File("frames");
+  folder.inputs.cache.clear();
+  SelectCall glob = Job("c");
+  glob.inputs.sequence = dir_.File("frames/f1*.ply");
+  glob.inputs.cache.clear();
   // PLY stores float positions like PC2, so the frames are identical.
-  EXPECT_EQ(Vertices(ComputeSelection(folder)), Vertices(a));
-  EXPECT_EQ(Vertices(ComputeSelection(glob)), Vertices(a));
+  EXPECT_EQ(Vertices(ComputeSelection(folder.inputs, folder.options)), Vertices(a));
+  EXPECT_EQ(Vertices(ComputeSelection(glob.inputs, glob.options)), Vertices(a));
 }
 
 TEST_F(SelectStage, SingleMeshWorksWithoutRangeOfMotion) {
-  SelectJob job = Job("single");
-  job.cache.clear();
-  const SelectResult r = ComputeSelection(job);
+  SelectCall job = Job("single");
+  job.inputs.cache.clear();
+  const SelectResult r = ComputeSelection(job.inputs, job.options);
   EXPECT_EQ(r.num_frames, 1);
   EXPECT_FALSE(r.refined);
   EXPECT_EQ(r.selection.points.size(), 80u);
 }
 
 TEST_F(SelectStage, FrameRangeAndStrategies) {
-  SelectJob job = Job("range");
-  job.frames = FrameRange::Parse("2:6");
-  EXPECT_EQ(ComputeSelection(job).num_frames, 4);
+  SelectCall job = Job("range");
+  job.inputs.frames = FrameRange::Parse("2:6");
+  EXPECT_EQ(ComputeSelection(job.inputs, job.options).num_frames, 4);
   for (const auto strategy : {SelectionStrategy::kFarthest, SelectionStrategy::kRandom}) {
-    SelectJob j = Job("s");
-    j.selection.strategy = strategy;
-    EXPECT_EQ(ComputeSelection(j).selection.points.size(), 80u);
+    SelectCall j = Job("s");
+    j.options.selection.strategy = strategy;
+    EXPECT_EQ(ComputeSelection(j.inputs, j.options).selection.points.size(), 80u);
   }
-  SelectJob motion = Job("m");
-  motion.selection.quota = QuotaMode::kMotion;
-  const SelectResult m = ComputeSelection(motion);
+  SelectCall motion = Job("m");
+  motion.options.selection.quota = QuotaMode::kMotion;
+  const SelectResult m = ComputeSelection(motion.inputs, motion.options);
   EXPECT_EQ(m.selection.points.size(), 80u);
 }
 
 TEST_F(SelectStage, BadInputIsRefusedAndNothingIsWritten) {
-  auto expect_refused = [&](SelectJob job, const char* what) {
-    EXPECT_THROW(RunSelectJob(job), Error) << what;
-    EXPECT_FALSE(fs::exists(job.out_dir)) << what;
+  auto expect_refused = [&](SelectCall job, const char* what) {
+    EXPECT_THROW(RunSelect(job.inputs, job.options), Error) << what;
+    EXPECT_FALSE(fs::exists(job.inputs.out_dir)) << what;
   };
-  SelectJob job = Job("bad1");
-  job.selection.num_points = 2;  // below the three landmarks
+  SelectCall job = Job("bad1");
+  job.options.selection.num_points = 2;  // below the three landmarks
   expect_refused(job, "N below the landmarks");
   job = Job("bad2");
-  job.selection.num_points = 1000000;
+  job.options.selection.num_points = 1000000;
   expect_refused(job, "N above the vertices");
   job = Job("bad3");
-  job.landmarks.clear();
+  job.inputs.landmarks.clear();
   expect_refused(job, "no scale");
   job = Job("bad4");
-  job.cache.clear();
-  job.selection.quota = QuotaMode::kMotion;  // one frame cannot give motion
+  job.inputs.cache.clear();
+  job.options.selection.quota = QuotaMode::kMotion;  // one frame cannot give motion
   expect_refused(job, "motion on one frame");
   job = Job("bad5");
-  job.cache.clear();
-  job.range_of_motion_mode = RangeOfMotionMode::kOn;
+  job.inputs.cache.clear();
+  job.options.range_of_motion_mode = RangeOfMotionMode::kOn;
   expect_refused(job, "range of motion on one frame");
   // A landmark outside the mesh.
   {
@@ -160,7 +166,7 @@ TEST_F(SelectStage, BadInputIsRefusedAndNothingIsWritten) {
     out << R"({"landmarks": [{"name": "endocanthion_left", "vertex": 99999999}]})";
   }
   job = Job("bad6");
-  job.landmarks = dir_.File("far.json");
+  job.inputs.landmarks = dir_.File("far.json");
   expect_refused(job, "landmark outside");
   // A frame with other connectivity.
   Mesh other = face_.sequence.FrameMesh(1);
@@ -168,16 +174,16 @@ TEST_F(SelectStage, BadInputIsRefusedAndNothingIsWritten) {
   t.row(3).swap(t.row(40));  // the same triangles in another order: face 3 differs
   WriteMesh(dir_.File("frames/f101.ply"), MakeMesh(MeshPositions(other), t));
   job = Job("bad7");
-  job.sequence = dir_.File("frames");
-  job.cache.clear();
+  job.inputs.sequence = dir_.File("frames");
+  job.inputs.cache.clear();
   try {
-    RunSelectJob(job);
+    RunSelect(job.inputs, job.options);
     ADD_FAILURE() << "a frame with other connectivity was accepted";
   } catch (const TopologyError& e) {
     EXPECT_NE(std::string(e.what()).find("f101.ply"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("face 3"), std::string::npos) << e.what();
   }
-  EXPECT_FALSE(fs::exists(job.out_dir));
+  EXPECT_FALSE(fs::exists(job.inputs.out_dir));
 }
 
 }  // namespace
