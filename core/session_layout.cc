@@ -22,6 +22,8 @@ constexpr FileEntry kFiles[] = {
     {SessionFile::kTruthHeldoutCache, SessionFolder::kGroundTruth, "heldout/sequence.pc2"},
     {SessionFile::kTruthLandmarks, SessionFolder::kGroundTruth, "landmarks.json"},
     {SessionFile::kTruthCameras, SessionFolder::kGroundTruth, "cameras.png"},
+    {SessionFile::kTargetFace, SessionFolder::kTargets, "face.ply"},
+    {SessionFile::kTargetFaceLandmarks, SessionFolder::kTargets, "landmarks.json"},
     {SessionFile::kRig, SessionFolder::kCapture, "rig.yaml"},
     {SessionFile::kSync, SessionFolder::kCapture, "sync.json"},
     {SessionFile::kCalibration, SessionFolder::kCapture, "calibration.json"},
@@ -75,6 +77,8 @@ const char* RelativePath(SessionFolder folder) {
       return "videos/calibration";
     case SessionFolder::kGroundTruth:
       return "ground_truth";
+    case SessionFolder::kTargets:
+      return "targets";
     case SessionFolder::kCapture:
       return "capture";
     case SessionFolder::kReconstruct:

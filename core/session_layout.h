@@ -4,6 +4,7 @@
 //   session.yaml
 //   videos/CAMERA.avi, videos/calibration/CAMERA.avi   the footage (facecap synth writes it)
 //   ground_truth/                                      the synthetic rig's truth
+//   targets/       face.ply landmarks.json              a face to retarget onto (facecap synth)
 //   capture/       rig.yaml sync.json calibration.json calibration.png
 //   reconstruct/   reference.ply sequence.ply sequence.pc2 reconstruct.json overlay.png
 //   landmarks/     landmarks.json report.json landmarks.png
@@ -13,6 +14,7 @@
 //   evaluation/reconstruct/, evaluation/animate/              evaluation.json and pictures
 //   export/        feature_points.c3d sequence.pc2 sequence.glb ...
 //   report/        index.html and its pictures
+//   STAGE/.fingerprint   what `facecap run` stored of a stage's inputs and options (resume)
 //
 // A stage writes the files of its own folder by their names (FileName), wherever its output goes
 // (the session's folder or a user's --out); the stages that read a session find them with
@@ -30,6 +32,7 @@ enum class SessionFolder {
   kVideos,
   kCalibrationVideos,
   kGroundTruth,
+  kTargets,  // a face to retarget onto (facecap synth writes one)
   kCapture,
   kReconstruct,
   kLandmarks,
@@ -53,6 +56,9 @@ enum class SessionFile {
   kTruthHeldoutCache,  // heldout/sequence.pc2: the held-out take
   kTruthLandmarks,
   kTruthCameras,
+  // targets/ (the retarget stage's default target)
+  kTargetFace,
+  kTargetFaceLandmarks,
   // capture/
   kRig,
   kSync,
@@ -99,6 +105,10 @@ std::string RelativePath(SessionFile file);
 const char* FileName(SessionFile file);
 // The folder holding the file.
 SessionFolder FolderOf(SessionFile file);
+
+// The name of the file in a stage's folder in which `facecap run` keeps the stage's fingerprint
+// (pipeline/pipeline.h).
+inline constexpr const char* kFingerprintFileName = ".fingerprint";
 
 // A stage of `facecap run` and the folder it writes.
 struct SessionStage {

@@ -21,6 +21,7 @@
 #include "core/files.h"
 #include "core/log.h"
 #include "core/output_folder.h"
+#include "core/session_layout.h"
 #include "core/session_lock.h"
 
 namespace facecap {
@@ -29,7 +30,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr const char* kFingerprintFile = ".fingerprint";
+constexpr const char* kFingerprintFile = kFingerprintFileName;  // core/session_layout.h
 
 uint64_t Fnv1a(const std::string& text, uint64_t hash = 1469598103934665603ull) {
   for (unsigned char c : text) {

@@ -26,11 +26,12 @@ SessionRetargetTarget ResolveRetargetTarget(const std::string& session,
     t.landmarks = InSession(session, options.target_landmarks);
     return t;
   }
-  const std::string mesh = session + "/targets/face.ply";
+  const std::string mesh = SessionPath(session, SessionFile::kTargetFace);
   if (!fs::exists(mesh)) return t;
   t.mesh = mesh;
-  t.landmarks = options.target_landmarks.empty() ? session + "/targets/landmarks.json"
-                                                 : InSession(session, options.target_landmarks);
+  t.landmarks = options.target_landmarks.empty()
+                    ? SessionPath(session, SessionFile::kTargetFaceLandmarks)
+                    : InSession(session, options.target_landmarks);
   if (options.target_landmarks.empty() && !fs::exists(t.landmarks)) t.landmarks.clear();
   return t;
 }

@@ -487,7 +487,7 @@ std::vector<std::string> ReportInputs(const std::string& session_folder) {
   }
   // The stages' fingerprints stand for their inputs (the videos, for cameras.png).
   for (const auto& [stage, folder] : StageFolders()) {
-    files.push_back(session_folder + "/" + folder + "/.fingerprint");
+    files.push_back(session_folder + "/" + folder + "/" + kFingerprintFileName);
   }
   return files;
 }
@@ -503,7 +503,7 @@ void RunSection(const std::string& session, const StagingFolder& out, Page& page
   std::vector<std::string> labels;
   std::vector<double> seconds;
   for (const auto& [stage, folder] : StageFolders()) {
-    const auto fp = ReadJson(session + "/" + folder + "/.fingerprint");
+    const auto fp = ReadJson(session + "/" + folder + "/" + kFingerprintFileName);
     if (fp && fp->contains("seconds") && (*fp)["seconds"].is_number()) {
       labels.push_back(stage);
       seconds.push_back((*fp)["seconds"].get<double>());

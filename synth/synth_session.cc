@@ -801,10 +801,10 @@ SynthSummary RunSynthSession(const SynthOptions& options, const std::string& out
   }
   {
     // A face to retarget onto (synth/target_face.h), not part of the capture itself.
-    fs::create_directories(tmp / "targets");
+    fs::create_directories(SessionPath(tmp.string(), SessionFolder::kTargets));
     const TargetFace target = MakeTargetFace(canonical, SessionTargetFaceOptions());
-    WriteTargetFace(target, (tmp / "targets" / "face.ply").string(),
-                    (tmp / "targets" / "landmarks.json").string());
+    WriteTargetFace(target, SessionPath(tmp.string(), SessionFile::kTargetFace),
+                    SessionPath(tmp.string(), SessionFile::kTargetFaceLandmarks));
   }
   WritePng((truth / "texture.png").string(), albedo);
   WritePng((truth / FileName(SessionFile::kTruthCameras)).string(),

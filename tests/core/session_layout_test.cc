@@ -21,6 +21,8 @@ TEST(SessionLayout, FilesSitInTheirStagesFolders) {
   EXPECT_EQ(SessionPath("s", SessionFolder::kCalibrationVideos), "s/videos/calibration");
   EXPECT_EQ(std::string(FileName(SessionFile::kLandmarksReport)), "report.json");
   EXPECT_EQ(FolderOf(SessionFile::kLandmarksReport), SessionFolder::kLandmarks);
+  EXPECT_EQ(RelativePath(SessionFile::kTargetFace), "targets/face.ply");
+  EXPECT_EQ(RelativePath(SessionFile::kTargetFaceLandmarks), "targets/landmarks.json");
 }
 
 TEST(SessionLayout, EveryFileHasItsOwnPath) {
