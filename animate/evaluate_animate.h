@@ -1,9 +1,11 @@
 // `facecap evaluate animate SESSION`: how well each feature-point selection strategy carries the
 // dense motion of a synthetic session, trained (interpolate/influence.h) and training-free
-// (interpolate/rbf.h), against the ground truth. DESIGN.md "Evaluating selections honestly" is why
-// it is built this way: a second performance, measurement noise on the training data, the error
-// near the mouth and eyes apart from the rest, and the training-free reconstruction beside the
-// trained.
+// (interpolate/rbf.h), against the ground truth. It is built this way because a performance mixed
+// from a few linear fields is low rank: trained on its own frames, any 0.5 % of the vertices
+// reconstructs it almost exactly, and with noise every layout sits at the same noise floor; the
+// choice of points shows only without training, near the mouth and eyes. Hence a second
+// performance, measurement noise on the training data, the error near the mouth and eyes apart
+// from the rest, and the training-free reconstruction beside the trained (docs/animate.md).
 //
 // Reads (ground truth only: the evaluation measures animate, not reconstruction)
 //   SESSION/ground_truth/sequence.ply + sequence.pc2   the range-of-motion performance (mm)

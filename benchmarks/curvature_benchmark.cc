@@ -1,7 +1,10 @@
 // Curvature benchmark: facecap's N-ring polynomial fits (core/curvature.h, the paper's section
 // "Curvature-based segmentation") against CGAL's Monge_via_jet_fitting on the SAME
 // neighbourhoods, in the same run, on meshes whose curvature is known exactly
-// (core/synthetic_surfaces.h). See DESIGN.md, "Curvature anchors".
+// (core/synthetic_surfaces.h). The reference figures (one core, sigma = 0.1 mean edge, 6 rings):
+// CGAL's degree-2 jet gave 0.049 / 0.118 relative RMS error of H on the noisy icosphere / torus,
+// the sign of K right on 99.8 % of the torus, 16-24 K vertices/s; they depend on how many edges
+// the patch spans, so compare only with CGAL in the same run.
 //
 //   curvature_benchmark [--quick] [--cgal-sample N]
 //
@@ -526,12 +529,12 @@ int Run(const Arguments& arguments) {
   std::fprintf(stderr, "TBB default concurrency: %d, load average %s\n",
                tbb::info::default_concurrency(), load_at_start.c_str());
   SurfaceOptions noisy;
-  noisy.normal_noise = 0.1;  // sigma = 0.1 x mean edge, along the normal (DESIGN.md's anchors)
+  noisy.normal_noise = 0.1;  // sigma = 0.1 x mean edge, along the normal (as the tests' anchors)
   constexpr double kFaceNoiseMm = 0.02;
 
   std::vector<std::function<BenchmarkCase()>> cases;
   // The anchors' figures depend on how many edges the patch spans: 5 rings (the tests) and
-  // 6 rings (DESIGN.md's table).
+  // 6 rings (the reference figures in the header).
   for (const int rings : {5, 6}) {
     cases.push_back([&, rings] {
       BenchmarkCase c = FromSurface("icosphere s4, sigma 0.1 edge", MakeIcosphere(1.0, 4, noisy));

@@ -1,5 +1,5 @@
 # Intercanthal width (endocanthion to endocanthion), millimetres: mean and standard deviation.
-# Source: meta-analysis of 22,638 people, Bouhadana et al. 2022 (see docs/ and DESIGN.md).
+# Source: meta-analysis of 22,638 people, Bouhadana et al. 2022 (see docs/landmarks.md).
 # facecap derives mm per mesh unit from the measured width between the inner eye corners and
 # the mean of the chosen population; `default_population` is used when none is chosen.
 default_population: international

@@ -10,8 +10,8 @@
 // exactly as in reconstruct/stereo.h. (Measured: exact rendered depth maps fuse to within
 // 0.007 mm of the face this way, 0.11 mm with K + 0.5.)
 //
-// Facts about COLMAP 3.8 without CUDA that this relies on (DESIGN.md, "Facts measured on this
-// kind of machine", and checked by tests/reconstruct/colmap_test.cc): patch_match_stereo is
+// Facts about COLMAP 3.8 without CUDA that this relies on (measured with Debian's COLMAP on 2
+// cores without a GPU, and checked by tests/reconstruct/colmap_test.cc): patch_match_stereo is
 // missing, so depth maps come from facecap (reconstruct/stereo.h, or a renderer) and go through
 // stereo_fusion; poisson_mesher needs depth 9 (its default 13 gives no faces on a face-sized
 // point cloud).
@@ -143,8 +143,8 @@ struct FusionOptions {
 std::string RunStereoFusion(const std::string& dense_dir, const FusionOptions& options = {});
 
 struct PoissonOptions {
-  // Octree depth (DESIGN.md: 9 gives a good face mesh in seconds; COLMAP's default 13 gave no
-  // faces), 1 to 16.
+  // Octree depth (measured: 9 with trim 4 gives a good face mesh in 4 s; COLMAP's default 13 ran
+  // 51 s and gave no faces), 1 to 16.
   int depth = 9;
   // Trimming of low-density (unsupported) surface, COLMAP's PoissonMeshing.trim; 0 = none.
   double trim = 4.0;

@@ -4,8 +4,8 @@
 // a report per camera that names the camera that does not fit. Units and poses as in
 // reconstruct/colmap_model.h (millimetres, cam_from_world).
 //
-// Facts about COLMAP 3.8 without CUDA that the check relies on (DESIGN.md, "Facts measured on
-// this kind of machine", and checked by tests/reconstruct/colmap_test.cc): SIFT needs use_gpu 0;
+// Facts about COLMAP 3.8 without CUDA that the check relies on (measured with Debian's COLMAP on
+// 2 cores without a GPU, and checked by tests/reconstruct/colmap_test.cc): SIFT needs use_gpu 0;
 // point_triangulator needs image ids that follow the database's and an empty second line per
 // image in images.txt, and its bundle adjustment moves only the points; bundle_adjuster fixes the
 // first image's pose.

@@ -58,7 +58,7 @@
 // ray), so neither the system nor its factorisation changes shape.
 //
 // Frames are tracked in order from frame 0 (the sequential flow needs the mesh of frame t-1);
-// splitting a take into chunks (DESIGN.md) is not implemented yet.
+// splitting a take into chunks anchored to the reference frame is not implemented yet.
 //
 // Frames and units: world frame of the rig (capture/camera_rig.h), millimetres; pixels are
 // OpenCV's (Camera::Project, distorted).

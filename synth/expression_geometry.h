@@ -36,7 +36,7 @@ constexpr int kOuterBrowUpper = 293;  // (49.86, 22.17, -0.06)
 constexpr int kOuterBrow = 300;       // (57.21, 16.69, -9.27), the brow's tail
 constexpr int kGlabella = 9;          // (0, 23.01, 16.27), mid-line between the brows
 constexpr int kNasion = 168;          // (0, 6.86, 14.78), the nasal root
-// Eyes: the lid contour (DESIGN.md); corners shared by both lids.
+// Eyes: the lid contour (14 triangles close the eye on it); corners shared by both lids.
 constexpr int kInnerEyeCorner = 362;  // (18.56, 0, 0), endocanthion
 constexpr int kOuterEyeCorner = 263;  // (44.46, 0.79, -5.84), exocanthion
 constexpr int kUpperLidMid = 386;     // (31.77, 3.79, 1.19)
@@ -56,7 +56,8 @@ constexpr int kNoseDorsumSide = 456;  // (8.85, -19.27, 24.75)
 constexpr int kAlarCrease = 358;      // (17.86, -35.64, 10.93), where the nose wing meets the cheek
 // The nasolabial line from the alar crease to lateral of the mouth corner.
 inline const std::vector<int> kNasolabial = {358, 423, 426, 436, 432};
-// Mouth. The outer corner (cheilion) and the inner lip contour (DESIGN.md), corners included.
+// Mouth. The outer corner (cheilion) and the inner lip contour (18 triangles close the mouth on
+// it), corners included.
 constexpr int kMouthCorner = 291;    // (24.56, -69.28, 5.26), cheilion
 constexpr int kUpperLipTop = 0;      // (0, -59.92, 22.22), the upper vermilion border, mid-line
 constexpr int kUpperLipInner = 13;   // (0, -65.80, 14.62)

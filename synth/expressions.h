@@ -2,11 +2,12 @@
 // fields of the canonical face in the manner of FACS action units (Ekman & Friesen), a model that
 // poses a rest face from one weight per field, and timelines that drive it: a range-of-motion
 // performance, a second, speech-like performance for held-out evaluation, and keyframes from a
-// config. DESIGN.md ("Evaluating selections honestly") says why a handful of linear fields is not
-// enough: this library has 46 fields, nonlinear motion (the jaw rotates about a hinge, lids rotate
-// about the eyeball, lips roll, brows slide over the skull) and fine wrinkles that appear with
-// the expressions (forehead lines, glabella lines, crow's feet, nasolabial folds, bunny lines,
-// perioral lines, chin dimpling). docs/expressions.md lists the fields, anchors and magnitudes.
+// config. A handful of linear fields is not enough (such a performance is low rank: trained on
+// it, any few vertices reconstruct it, so it cannot tell selections apart): this library has 46
+// fields, nonlinear motion (the jaw rotates about a hinge, lids rotate about the eyeball, lips
+// roll, brows slide over the skull) and fine wrinkles that appear with the expressions (forehead
+// lines, glabella lines, crow's feet, nasolabial folds, bunny lines, perioral lines, chin
+// dimpling). docs/expressions.md lists the fields, anchors and magnitudes.
 //
 // Frame and units: the face frame of synth/canonical_face.h, millimetres (origin between the
 // inner eye corners, +x the face's own left, +y up, +z out of the face). "Left" in a field name
@@ -25,12 +26,12 @@
 // none (the motion is the same on every mesh).
 //
 // Topology is never changed. The mouth is closed by 18 triangles on the inner lip contour and each
-// eye by 14 on the lid contour (DESIGN.md): those triangles (and, on a refined mesh, the vertices
-// inside them) form a sheet between the two contours. Fields that move the upper and lower lips
-// (or lids) differently interpolate linearly across that sheet, so that when the lips part or the
-// jaw drops the sheet stretches with the opening (a membrane across the open mouth, never folded),
-// and when the lids close it shrinks to 12-15 % of its angle (never to zero: no degenerate
-// triangles).
+// eye by 14 on the lid contour (lm:: in synth/expression_geometry.h): those triangles (and, on a
+// refined mesh, the vertices inside them) form a sheet between the two contours. Fields that
+// move the upper and lower lips (or lids) differently interpolate linearly across that sheet, so
+// that when the lips part or the jaw drops the sheet stretches with the opening (a membrane
+// across the open mouth, never folded), and when the lids close it shrinks to 12-15 % of its
+// angle (never to zero: no degenerate triangles).
 #pragma once
 
 #include <Eigen/Core>

@@ -15,7 +15,7 @@
 // c shows global frame s_c + k. So the flash is frame flash_frame - s_c of camera c's video and
 // the performance starts at frame lead_in - s_c. Without a flash every s_c is 0.
 //
-// The session folder (DESIGN.md "Session folder"):
+// The session folder (docs/formats.md, "The session folder"):
 //   session.yaml                     what the later stages read: cameras and their videos, the
 //                                    calibration board, the synchronization method, the frames
 //   videos/camNN.avi                 the face take, one per camera

@@ -89,7 +89,7 @@ SmallSource MakeSmallSource(const CanonicalFace& canonical, int points) {
       fixed.push_back(l.vertex);
     }
   }
-  // The lid and inner lip contours (DESIGN.md), both eyes: the sharpest edges of the face, which
+  // The lid and inner lip contours (MediaPipe ids, mirrored), both eyes: the sharpest edges, which
   // the paper's segment-edge points sample on a real selection (farthest points alone at 300 of
   // 2 000 vertices leave the lids so sparse that the source's own RBF reconstruction from them
   // keeps only 55 % of the eye closure, docs/retarget.md).

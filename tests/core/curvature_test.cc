@@ -1,8 +1,10 @@
 // Curvature against analytic ground truth (the paper's section "Curvature-based segmentation").
-// Thresholds are the CGAL jet-fitting anchors of DESIGN.md: relative RMS error of H <= 0.06 on
-// the noisy sphere and <= 0.15 on the noisy torus, sign of K right on >= 99 % of noisy-torus
-// vertices, <= 0.01 relative error of H on noise-free fine meshes. Noise is Gaussian along the
-// normal with sigma = 0.1 x mean edge length.
+// Thresholds are anchored on CGAL's degree-2 jet fitting of the same noisy surfaces (at 6 rings
+// 0.049 / 0.118 relative RMS error of H on sphere / torus and the sign of K right on 99.8 % of the
+// torus, benchmarks/curvature_benchmark.cc): relative RMS error of H <= 0.06 on the noisy sphere
+// and <= 0.15 on the noisy torus, sign of K right on >= 99 % of noisy-torus vertices, <= 0.01
+// relative error of H on noise-free fine meshes. Noise is Gaussian along the normal with
+// sigma = 0.1 x mean edge length.
 #include "core/curvature.h"
 
 #include <gtest/gtest.h>

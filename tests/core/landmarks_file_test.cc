@@ -162,7 +162,7 @@ TEST(Anthropometry, ReadsTheShippedTable) {
   const Anthropometry table = ReadAnthropometry(AnthropometryPath());
   EXPECT_EQ(table.populations.size(), 7u);
   EXPECT_EQ(table.default_population, "international");
-  // The figures of DESIGN.md (Bouhadana 2022).
+  // The published figures (Bouhadana et al. 2022, the source named in the YAML file).
   EXPECT_DOUBLE_EQ(table.Get("white").intercanthal_mean_mm, 31.4);
   EXPECT_DOUBLE_EQ(table.Get("white").intercanthal_sd_mm, 2.5);
   EXPECT_DOUBLE_EQ(table.Get("asian").intercanthal_mean_mm, 36.4);

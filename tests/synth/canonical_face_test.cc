@@ -1,5 +1,5 @@
 // The canonical face (MediaPipe's canonical face mesh read from the npm package) and its
-// refinement: the facts of DESIGN.md (468 vertices, one boundary, mouth closed by 18 triangles
+// refinement: the mesh's known facts (468 vertices, one boundary, mouth closed by 18 triangles
 // and each eye by 14 on the lid contour, inner eye corners 133 and 362), facecap's frame and
 // winding, millimetres, and the refinement's count, landmark map, relief and determinism.
 #include "synth/canonical_face.h"
