@@ -33,7 +33,6 @@ int RunAnimateCommand(int argc, char** argv) {
                                   "mesh, folder or glob of meshes)");
   app.add_option("--pc2", job.cache, "PC2 with the frames of --sequence")->needs(sequence);
   c3d->excludes(sequence);
-  using O = AnimateStageOptions;
   flags.Add(app, "--k", "k");
   flags.Add(app, "--regularization", "regularization");
   flags.Add(app, "--stable-fraction", "stable_fraction");
