@@ -3,6 +3,7 @@
 #include "app/cli_common.h"
 #include "app/commands.h"
 #include "export/export_stage.h"
+#include "pipeline/stage_options.h"
 
 namespace facecap {
 
@@ -13,11 +14,11 @@ int RunExportCommand(int argc, char** argv) {
       "animation, metres), OBJ/PLY per frame. See docs/export.md.",
       "export");
   ExportInputs inputs;
-  ExportOptions options;
+  StageFlags<ExportOptions> flags;
   double fps = 0, mm_per_unit = 0;
   bool quiet = false, verbose = false;
   app.add_option("session", inputs.session, "The session folder")->required();
-  app.add_option("--format", options.formats, "Comma-separated: c3d, pc2, glb, obj, ply")->required();
+  flags.Add(app, "--format", "formats")->required();
   app.add_option("--out", inputs.out_dir, "Output folder (default: SESSION/export)");
   app.add_option("--sequence", inputs.sequence,
                  "Another sequence: a mesh (.ply/.obj), a folder or glob of per-frame meshes "
@@ -32,20 +33,11 @@ int RunExportCommand(int argc, char** argv) {
   auto* scale = app.add_option("--mm-per-unit", mm_per_unit,
                                "Millimetres per sequence unit (default: feature_points.json's, "
                                "else 1)");
-  app.add_option("--glb-frame-stride", options.glb.frame_stride,
-                 "Every k-th frame (and the last) becomes a glTF morph target")
-      ->capture_default_str();
-  app.add_option("--glb-sparse-epsilon-mm", options.glb.sparse_epsilon_mm,
-                 "Displacements shorter than this are dropped (sparse accessors); 0 is lossless")
-      ->capture_default_str();
-  app.add_option("--glb-up", options.glb.up,
-                 "World axis that is up: +y (face frame), -y (OpenCV camera frame) or +z")
-      ->capture_default_str();
-  app.add_option("--glb-interpolation", options.glb.interpolation, "linear or step")
-      ->capture_default_str();
-  app.add_option("--max-point-offset-mm", options.max_point_offset_mm,
-                 "Largest distance of a feature point's recorded position from its vertex")
-      ->capture_default_str();
+  flags.Add(app, "--glb-frame-stride", "glb.frame_stride");
+  flags.Add(app, "--glb-sparse-epsilon-mm", "glb.sparse_epsilon_mm");
+  flags.Add(app, "--glb-up", "glb.up");
+  flags.Add(app, "--glb-interpolation", "glb.interpolation");
+  flags.Add(app, "--max-point-offset-mm", "max_point_offset_mm");
   AddForceFlag(app, &inputs.force);
   AddLogFlags(app, &quiet, &verbose);
   if (const int code = ParseCommand(app, argc, argv); code >= 0) return code;
@@ -56,7 +48,7 @@ int RunExportCommand(int argc, char** argv) {
 
   if (fps_option->count() > 0) inputs.frames_per_second = fps;
   if (scale->count() > 0) inputs.mm_per_unit = mm_per_unit;
-  const ExportResult result = RunExport(inputs, options);
+  const ExportResult result = RunExport(inputs, flags.Defaults());
   std::printf("%s", result.ToText().c_str());
   return 0;
 }

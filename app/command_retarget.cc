@@ -3,6 +3,7 @@
 #include "animate/retarget.h"
 #include "app/cli_common.h"
 #include "app/commands.h"
+#include "pipeline/stage_options.h"
 
 namespace facecap {
 
@@ -15,6 +16,8 @@ int RunRetargetCommand(int argc, char** argv) {
       "docs/retarget.md.",
       "retarget");
   RetargetJob job;
+  StageFlags<RetargetOptions> retarget_flags;
+  StageFlags<GlbOptions> glb_flags;
   double mm_per_unit = 0, fps = 0;
   bool quiet = false, verbose = false;
   app.add_option("--source", job.source, "The source session folder")->required();
@@ -42,18 +45,16 @@ int RunRetargetCommand(int argc, char** argv) {
                "Project the landmark warp onto the target without the non-rigid ICP refinement");
   app.add_flag("--no-cut", no_cut,
                "Interpolate the target's motion across the lips and lids (no geodesic cut)");
-  app.add_option("--rbf-support", job.options.rbf.support,
-                 "RBF support radius in mean feature-point spacings")
-      ->capture_default_str();
-  app.add_option("--glb-frame-stride", job.glb.frame_stride,
-                 "Every k-th frame (and the last) becomes a glTF morph target")
-      ->capture_default_str();
+  retarget_flags.Add(app, "--rbf-support", "rbf.support");
+  glb_flags.Add(app, "--glb-frame-stride", "frame_stride");
   AddForceFlag(app, &job.force);
   AddLogFlags(app, &quiet, &verbose);
   if (const int code = ParseCommand(app, argc, argv); code >= 0) return code;
   ApplyLogFlags(quiet, verbose);
   const SessionLock lock(job.source, SessionAccess::kRead, "retarget");
 
+  job.options = retarget_flags.Defaults();
+  job.glb = glb_flags.Defaults();
   if (no_icp) job.options.nonrigid_icp = false;
   if (no_cut) job.options.cut = false;
   if (units->count() > 0) job.target_mm_per_unit = mm_per_unit;

@@ -85,7 +85,8 @@ const OptionTable<GlbOptions>& GlbOptions::Describe() {
           .Add("sparse_epsilon_mm", &O::sparse_epsilon_mm, Between(0, 1e4),
                "glb: displacements shorter than this are dropped (0 = lossless), mm")
           .Choice("up", &O::up, {{"+y", "+y"}, {"-y", "-y"}, {"+z", "+z"}},
-                  "glb: the world axis that is up")
+                  "glb: the world axis that is up (+y: the face frame's, -y: OpenCV's camera "
+                  "frame)")
           .Choice("interpolation", &O::interpolation, {{"linear", "linear"}, {"step", "step"}},
                   "glb: linear blends between keys or each frame held");
   return table;

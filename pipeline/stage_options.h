@@ -45,7 +45,11 @@ class StageFlags {
     const OptionField& f = O::Describe().Find(key);
     void* p = f.address(&parsed_);
     std::string help = f.help;
-    if (!help.empty()) help[0] = static_cast<char>(std::toupper(help[0]));
+    // "Sequence frames used", but "glb: ..." and "rom-greedy: ..." keep their tag as it is.
+    const std::string first_word = help.substr(0, help.find(' '));
+    if (!help.empty() && first_word.back() != ':') {
+      help[0] = static_cast<char>(std::toupper(help[0]));
+    }
     if (f.type != OptionType::kChoice && !f.RangeText().empty()) {
       help += " [" + f.RangeText() + "]";
     }
