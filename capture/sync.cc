@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -254,9 +253,7 @@ void WriteSyncJson(const std::string& path, const SessionSync& sync) {
 }
 
 SessionSync ReadSyncJson(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw IoError("cannot read " + path);
-  const nlohmann::json j = ParseJsonChecked(in, path);  // strict: core/json_file.h
+  const nlohmann::json j = ReadJsonFile(path, "");  // strict: core/json_file.h
   try {
     SessionSync s;
     s.face = FromJson(j.at("face"), path + ": face");

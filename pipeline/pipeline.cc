@@ -30,7 +30,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr const char* kFingerprintFile = kFingerprintFileName;  // core/session_layout.h
 
 uint64_t Fnv1a(const std::string& text, uint64_t hash = 1469598103934665603ull) {
   for (unsigned char c : text) {
@@ -80,7 +79,7 @@ struct Stored {
 
 Stored ReadStored(const std::string& folder) {
   Stored s;
-  std::ifstream in(folder + "/" + kFingerprintFile);
+  std::ifstream in(folder + "/" + kFingerprintFileName);
   if (!in) return s;
   try {
     nlohmann::json j;
@@ -188,7 +187,7 @@ std::string ComputeFingerprint(const std::string& session, const std::vector<std
     if (fs::is_directory(p, ec)) {
       std::vector<fs::path> files;
       for (const auto& e : fs::recursive_directory_iterator(p, ec)) {
-        if (e.is_regular_file(ec) && e.path().filename() != kFingerprintFile) {
+        if (e.is_regular_file(ec) && e.path().filename() != kFingerprintFileName) {
           files.push_back(e.path());
         }
       }
@@ -321,7 +320,7 @@ PipelineReport RunPipeline(const std::vector<PipelineStage>& stages, const Pipel
                         {"options", opts},
                         {"inputs", listing},
                         {"outputs", OutputListing(context.session, folder)}};
-    WriteTextAtomically(folder + "/" + kFingerprintFile, j.dump(2) + "\n");
+    WriteTextAtomically(folder + "/" + kFingerprintFileName, j.dump(2) + "\n");
     LogInfo(tag + "done in " + FormatFixed(outcome.seconds, 1) + " s");
     report.stages.push_back(outcome);
   }

@@ -6,7 +6,6 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <iomanip>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -197,12 +196,6 @@ void RequireFolder(const fs::path& path, const std::string& what) {
   if (!fs::is_directory(path)) throw IoError(what + " is missing: " + path.string());
 }
 
-nlohmann::json ReadJson(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw IoError("cannot open " + path);
-  return ParseJsonChecked(in, path);
-}
-
 std::optional<double> OptionalNumber(const nlohmann::json& j, const std::string& key) {
   if (!j.is_object() || !j.contains(key) || !j[key].is_number()) return std::nullopt;
   return j[key].get<double>();
@@ -225,7 +218,7 @@ struct TrueCameraSync {
 
 // The "face" take of ground_truth/sync.json, by camera name.
 std::map<std::string, TrueCameraSync> ReadTrueSync(const std::string& path) {
-  const nlohmann::json j = ReadJson(path);
+  const nlohmann::json j = ReadJsonFile(path, "");
   std::map<std::string, TrueCameraSync> out;
   try {
     for (const nlohmann::json& c : j.at("face").at("cameras")) {
@@ -416,9 +409,9 @@ ReconstructEvaluation EvaluateReconstruct(const std::string& session_folder,
   const Triangles true_triangles = MeshTriangles(truth_sequence.topology());
 
   // reconstruct/: report, reference, tracked sequence.
-  nlohmann::json report = ReadJson(report_path);
+  nlohmann::json report = ReadJsonFile(report_path, "");
   if (FileExists(TimingsPathFor(report_path))) {
-    MergeTimings(&report, ReadJson(TimingsPathFor(report_path)));
+    MergeTimings(&report, ReadJsonFile(TimingsPathFor(report_path), ""));
   }
   TrackedSequence tracked;
   {

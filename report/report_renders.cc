@@ -4,7 +4,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -130,8 +129,7 @@ std::vector<ReportPicture> ReconstructionRenders(const std::string& session, std
   const std::string errors_path = SessionPath(session, SessionFile::kVertexErrors);
   if (IsFile(errors_path)) {
     try {
-      std::ifstream in(errors_path);
-      errors = ParseJsonChecked(in, errors_path);
+      errors = ReadJsonFile(errors_path, "");
     } catch (const std::exception& e) {
       *note = "evaluation/reconstruct/vertex_errors.json could not be read (" +
               std::string(e.what()) + "): plain renders.";

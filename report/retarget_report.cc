@@ -1,7 +1,6 @@
 #include "report/retarget_report.h"
 
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
@@ -59,9 +58,7 @@ std::optional<Image> RetargetPicture(const std::string& session, std::string* ca
                         FileName(SessionFile::kRetargetReport)}) {
     if (!fs::exists(dir + "/" + f)) return std::nullopt;
   }
-  std::ifstream in(dir + "/" + FileName(SessionFile::kRetargetReport));
-  json j;
-  j = ParseJsonChecked(in, dir + "/" + FileName(SessionFile::kRetargetReport));
+  const json j = ReadJsonFile(SessionPath(session, SessionFile::kRetargetReport), "");
   const std::string sequence = j.at("source").at("sequence");
   const std::string cache = j.at("source").value("cache", std::string());
   if (!fs::exists(sequence) || (!cache.empty() && !fs::exists(cache))) return std::nullopt;
